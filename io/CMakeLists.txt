@@ -1,0 +1,15 @@
+# File formats and the file system: image loading with limits, SVG, JSON,
+# atomic writes. Depends on engine only; the models never include io/.
+add_library(parsimony_io STATIC
+  file_util.cc
+  image.cc
+  json_report.cc
+  svg.cc
+)
+add_library(parsimony::io ALIAS parsimony_io)
+target_include_directories(parsimony_io PUBLIC ${PARSIMONY_ROOT})
+target_link_libraries(parsimony_io PUBLIC
+  parsimony::engine
+  ${OpenCV_LIBS}
+  nlohmann_json::nlohmann_json
+)

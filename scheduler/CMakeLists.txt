@@ -1,0 +1,23 @@
+# The scheduler library: threads, batches, journals, shards, flags and
+# progress. It does not know the models.
+add_library(parsimony_scheduler STATIC
+  batch.cc
+  flags.cc
+  parallel.cc
+  progress.cc
+)
+add_library(parsimony::scheduler ALIAS parsimony_scheduler)
+target_link_libraries(parsimony_scheduler PUBLIC
+  parsimony::engine parsimony::io OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+
+# The CLI wires models to command names; only it links parsimony::models.
+add_library(parsimony_cli STATIC
+  check_command.cc
+  cli.cc
+  commands.cc
+)
+target_link_libraries(parsimony_cli PUBLIC parsimony::scheduler parsimony::models)
+target_compile_definitions(parsimony_cli PRIVATE PARSIMONY_VERSION="${PROJECT_VERSION}")
+
+add_executable(parsimony main.cc)
+target_link_libraries(parsimony PRIVATE parsimony_cli)

@@ -1,0 +1,22 @@
+// The table of job commands: the one place that wires models to names.
+#include "scheduler/check_command.h"
+#include "scheduler/command.h"
+
+namespace parsimony::scheduler {
+
+const std::vector<CommandInfo>& JobCommands() {
+  static const std::vector<CommandInfo> kCommands = {
+      {"check", "load an image as the models would and report it (-o writes it normalized)",
+       ".png", MakeCheckCommand},
+  };
+  return kCommands;
+}
+
+const CommandInfo* FindJobCommand(const std::string& name) {
+  for (const CommandInfo& c : JobCommands()) {
+    if (c.name == name) return &c;
+  }
+  return nullptr;
+}
+
+}  // namespace parsimony::scheduler

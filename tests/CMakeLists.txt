@@ -1,0 +1,30 @@
+# One test executable per source file; labels: unit (< 1 s), integration
+# (a few seconds, real files or processes) and quality (slow result checks on
+# small generated inputs). `ctest -L unit` runs the quick ones alone.
+
+add_library(parsimony_test_support STATIC
+  support/metrics.cc
+  support/test_main.cc
+)
+target_include_directories(parsimony_test_support PUBLIC ${PARSIMONY_ROOT})
+target_link_libraries(parsimony_test_support PUBLIC
+  parsimony::engine ${OpenCV_LIBS} GTest::gtest glog::glog)
+target_compile_definitions(parsimony_test_support PUBLIC
+  PARSIMONY_RSVG_CONVERT="${RSVG_CONVERT}"
+  PARSIMONY_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+# parsimony_add_test(NAME <name> SOURCE <file> LABEL <label> [LIBS ...] [TIMEOUT s])
+function(parsimony_add_test)
+  cmake_parse_arguments(T "" "NAME;SOURCE;LABEL;TIMEOUT" "LIBS" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCE})
+  target_link_libraries(${T_NAME} PRIVATE parsimony_test_support ${T_LIBS})
+  add_test(NAME ${T_NAME} COMMAND ${T_NAME})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 300)
+  endif()
+  set_tests_properties(${T_NAME} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT})
+endfunction()
+
+add_subdirectory(engine)
+add_subdirectory(io)
+add_subdirectory(scheduler)

@@ -1,0 +1,7 @@
+parsimony_add_test(NAME file_util_test SOURCE file_util_test.cc LABEL unit LIBS parsimony::io)
+parsimony_add_test(NAME image_test SOURCE image_test.cc LABEL unit LIBS parsimony::io)
+parsimony_add_test(NAME json_report_test SOURCE json_report_test.cc LABEL unit LIBS parsimony::io)
+parsimony_add_test(NAME svg_test SOURCE svg_test.cc LABEL unit LIBS parsimony::io)
+# Renders an SVG with rsvg-convert and compares it with an analytic raster.
+parsimony_add_test(NAME svg_render_test SOURCE svg_render_test.cc LABEL integration
+                   LIBS parsimony::io TIMEOUT 60)
