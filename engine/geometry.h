@@ -54,7 +54,8 @@ struct Polyline {
   bool closed = false;
 };
 
-// Linear colour components in [0, 1] and opacity in [0, 1].
+// sRGB colour components (8-bit value / 255) in [0, 1] and opacity in [0, 1];
+// blending is done on these values, as SVG renderers do.
 struct Rgba {
   double r = 0, g = 0, b = 0, a = 1;
 };

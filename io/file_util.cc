@@ -54,7 +54,8 @@ using internal::QuotePath;
 
 // Maps the errno of a failed write-side call to the code that tells a caller
 // what kind of problem it is (see the header).
-Status WriteError(int errnum, const std::string& path, const std::string& what) {
+Status WriteError(int errnum, const std::string& path,
+                  const std::string& what) {
   std::string message = "cannot write " + QuotePath(path) + ": " + what + ": " +
                         ErrnoMessage(errnum);
   switch (errnum) {
@@ -78,7 +79,8 @@ std::string DirectoryOf(const std::string& path) {
 // A failed fsync of the directory only weakens durability after a power
 // loss, not the atomicity a reader sees, so it is not reported.
 void SyncDirectoryBestEffort(const std::string& path) {
-  const int fd = ::open(DirectoryOf(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  const int fd =
+      ::open(DirectoryOf(path).c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd < 0) return;
   ::fsync(fd);
   ::close(fd);
@@ -86,8 +88,10 @@ void SyncDirectoryBestEffort(const std::string& path) {
 
 }  // namespace
 
-Status WriteFileAtomically(const std::string& path, const std::string& contents) {
-  if (path.empty()) return InvalidArgument("cannot write a file with an empty path");
+Status WriteFileAtomically(const std::string& path,
+                           const std::string& contents) {
+  if (path.empty())
+    return InvalidArgument("cannot write a file with an empty path");
   // Renaming a file over a directory fails late and confusingly (EISDIR from
   // rename after all bytes are written); say so up front.
   struct stat st;
@@ -99,9 +103,11 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
   static std::atomic<unsigned long> counter{0};
   const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
                           std::to_string(counter.fetch_add(1));
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  const int fd =
+      ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
   if (fd < 0) {
-    return WriteError(errno, path, "cannot create temporary file " + QuotePath(tmp));
+    return WriteError(errno, path,
+                      "cannot create temporary file " + QuotePath(tmp));
   }
   auto fail = [&](int errnum, const std::string& what) {
     ::close(fd);
@@ -122,7 +128,8 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
   }
   // Without the fsync a crash after the rename can leave an empty file under
   // the final name on ext4/xfs (delayed allocation).
-  if (::fsync(fd) != 0) return fail(errno, "fsync of " + QuotePath(tmp) + " failed");
+  if (::fsync(fd) != 0)
+    return fail(errno, "fsync of " + QuotePath(tmp) + " failed");
   if (::close(fd) != 0) {
     const int errnum = errno;
     ::unlink(tmp.c_str());
@@ -131,7 +138,8 @@ Status WriteFileAtomically(const std::string& path, const std::string& contents)
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const int errnum = errno;
     ::unlink(tmp.c_str());
-    return WriteError(errnum, path, "rename from " + QuotePath(tmp) + " failed");
+    return WriteError(errnum, path,
+                      "rename from " + QuotePath(tmp) + " failed");
   }
   SyncDirectoryBestEffort(path);
   return Status::Ok();
@@ -172,8 +180,8 @@ StatusOr<std::string> ReadFile(const std::string& path) {
       if (errno == EINTR) continue;
       const int errnum = errno;
       ::close(fd);
-      return DataLoss("cannot read " + QuotePath(path) + ": read failed: " +
-                      ErrnoMessage(errnum));
+      return DataLoss("cannot read " + QuotePath(path) +
+                      ": read failed: " + ErrnoMessage(errnum));
     }
     if (n == 0) break;
     contents.append(buf, static_cast<size_t>(n));

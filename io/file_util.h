@@ -24,7 +24,8 @@ namespace parsimony::io {
 //   kFailedPrecondition  anything else (permissions, `path` is a directory...).
 // The new file gets mode 0666 & ~umask. Thread-safe; concurrent writers of the
 // same path each succeed and the last rename wins.
-Status WriteFileAtomically(const std::string& path, const std::string& contents);
+Status WriteFileAtomically(const std::string& path,
+                           const std::string& contents);
 
 // Reads the whole file at `path`.
 // Errors: kNotFound (no such file), kInvalidArgument (a directory or another

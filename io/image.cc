@@ -9,10 +9,9 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
-#include <string>
-
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <string>
 
 #include "io/file_util.h"
 
@@ -22,14 +21,16 @@ namespace {
 
 uint32_t Be16(const uint8_t* p) { return (uint32_t{p[0]} << 8) | p[1]; }
 uint32_t Be32(const uint8_t* p) {
-  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) | (uint32_t{p[2]} << 8) | p[3];
+  return (uint32_t{p[0]} << 24) | (uint32_t{p[1]} << 16) |
+         (uint32_t{p[2]} << 8) | p[3];
 }
 uint32_t Le16(const uint8_t* p) { return (uint32_t{p[1]} << 8) | p[0]; }
 uint32_t Le24(const uint8_t* p) {
   return (uint32_t{p[2]} << 16) | (uint32_t{p[1]} << 8) | p[0];
 }
 uint32_t Le32(const uint8_t* p) {
-  return (uint32_t{p[3]} << 24) | (uint32_t{p[2]} << 16) | (uint32_t{p[1]} << 8) | p[0];
+  return (uint32_t{p[3]} << 24) | (uint32_t{p[2]} << 16) |
+         (uint32_t{p[1]} << 8) | p[0];
 }
 
 bool StartsWith(const uint8_t* data, size_t size, const char* magic, size_t n) {
@@ -43,7 +44,8 @@ void ParsePng(const uint8_t* d, size_t size, ImageHeader* h) {
     h->truncated = true;
     return;
   }
-  if (std::memcmp(d + 12, "IHDR", 4) != 0) return;  // corrupt; the decoder says so
+  if (std::memcmp(d + 12, "IHDR", 4) != 0)
+    return;  // corrupt; the decoder says so
   h->width = Be32(d + 16);
   h->height = Be32(d + 20);
 }
@@ -58,14 +60,16 @@ void ParseJpeg(const uint8_t* d, size_t size, ImageHeader* h) {
       h->truncated = true;
       return;
     }
-    if (d[pos] != 0xFF) return;  // not at a marker: corrupt, left to the decoder
+    if (d[pos] != 0xFF)
+      return;  // not at a marker: corrupt, left to the decoder
     while (pos < size && d[pos] == 0xFF) ++pos;  // fill bytes
     if (pos >= size) {
       h->truncated = true;
       return;
     }
     const uint8_t marker = d[pos++];
-    if (marker == 0xD8 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {
+    if (marker == 0xD8 || marker == 0x01 ||
+        (marker >= 0xD0 && marker <= 0xD7)) {
       continue;  // stand-alone markers have no length
     }
     if (marker == 0xD9 || marker == 0xDA) return;  // EOI or scan before any SOF
@@ -271,15 +275,18 @@ ImageHeader ReadImageHeader(const uint8_t* d, size_t size) {
   } else if (IsPnmMagic(d, size)) {
     h.format = d[1] == 'F' || d[1] == 'f' ? "PFM" : "PNM";
     ParsePnm(d, size, &h);
-  } else if (StartsWith(d, size, "II*\0", 4) || StartsWith(d, size, "MM\0*", 4) ||
-             StartsWith(d, size, "II+\0", 4) || StartsWith(d, size, "MM\0+", 4)) {
+  } else if (StartsWith(d, size, "II*\0", 4) ||
+             StartsWith(d, size, "MM\0*", 4) ||
+             StartsWith(d, size, "II+\0", 4) ||
+             StartsWith(d, size, "MM\0+", 4)) {
     h.format = "TIFF";
     ParseTiff(d, size, &h);
   } else if (size >= 12 && StartsWith(d, size, "RIFF", 4) &&
              std::memcmp(d + 8, "WEBP", 4) == 0) {
     h.format = "WebP";
     ParseWebp(d, size, &h);
-  } else if (StartsWith(d, size, "GIF87a", 6) || StartsWith(d, size, "GIF89a", 6)) {
+  } else if (StartsWith(d, size, "GIF87a", 6) ||
+             StartsWith(d, size, "GIF89a", 6)) {
     h.format = "GIF";
     ParseGif(d, size, &h);
   } else if (StartsWith(d, size, "\0\0\0\x0cjP  \r\n\x87\n", 12) ||
@@ -287,7 +294,8 @@ ImageHeader ReadImageHeader(const uint8_t* d, size_t size) {
     h.format = "JPEG 2000";
   } else if (StartsWith(d, size, "\x59\xA6\x6A\x95", 4)) {
     h.format = "Sun raster";
-  } else if (StartsWith(d, size, "#?RADIANCE", 10) || StartsWith(d, size, "#?RGBE", 6)) {
+  } else if (StartsWith(d, size, "#?RADIANCE", 10) ||
+             StartsWith(d, size, "#?RGBE", 6)) {
     h.format = "Radiance HDR";
   } else if (StartsWith(d, size, "\x76\x2F\x31\x01", 4)) {
     h.format = "OpenEXR";
@@ -336,21 +344,27 @@ std::string HexPrefix(const uint8_t* data, size_t size) {
 
 // Zero-size and pixel-limit checks shared by the header and the decoded
 // image, so a format without a parsed header gets the same messages.
-Status CheckSize(const std::string& prefix, const std::string& format, int64_t width,
-                 int64_t height, const ImageLoadOptions& options) {
-  const std::string size = std::to_string(width) + " x " + std::to_string(height);
+Status CheckSize(const std::string& prefix, const std::string& format,
+                 int64_t width, int64_t height,
+                 const ImageLoadOptions& options) {
+  const std::string size =
+      std::to_string(width) + " x " + std::to_string(height);
   if (width <= 0 || height <= 0) {
-    return DataLoss(prefix + "the " + format + " image is " + size +
-                    " pixels, it has no pixels; the file is damaged, re-export it");
+    return DataLoss(
+        prefix + "the " + format + " image is " + size +
+        " pixels, it has no pixels; the file is damaged, re-export it");
   }
   // Header sizes are below 2^32 each, so the product fits in 64 unsigned
   // bits but not always in int64_t.
-  const uint64_t pixels = static_cast<uint64_t>(width) * static_cast<uint64_t>(height);
+  const uint64_t pixels =
+      static_cast<uint64_t>(width) * static_cast<uint64_t>(height);
   if (pixels > static_cast<uint64_t>(options.max_pixels)) {
     return ResourceExhausted(
-        prefix + "the " + format + " image is " + size + " = " + std::to_string(pixels) +
+        prefix + "the " + format + " image is " + size + " = " +
+        std::to_string(pixels) +
         " pixels, more than ImageLoadOptions.max_pixels = " +
-        std::to_string(options.max_pixels) + "; downscale it or raise max_pixels");
+        std::to_string(options.max_pixels) +
+        "; downscale it or raise max_pixels");
   }
   if (width > INT_MAX || height > INT_MAX) {
     return ResourceExhausted(prefix + "the " + format + " image is " + size +
@@ -374,9 +388,9 @@ StatusOr<cv::Mat> ToEightBit(const cv::Mat& m, const std::string& prefix) {
       m.convertTo(out, CV_8U, 255.0);  // saturates: clamps to [0, 1]
       return out;
     default:
-      return InvalidArgument(prefix + "its samples are signed or 32-bit integers, " +
-                             "which Parsimony does not read; convert it to 8- or " +
-                             "16-bit PNG");
+      return InvalidArgument(
+          prefix + "its samples are signed or 32-bit integers, " +
+          "which Parsimony does not read; convert it to 8- or " + "16-bit PNG");
   }
 }
 
@@ -391,7 +405,8 @@ cv::Mat CompositeOnWhite(const cv::Mat& m) {
     for (int x = 0; x < m.cols; ++x) {
       const uint32_t a = src[colour_channels];
       for (int c = 0; c < colour_channels; ++c) {
-        dst[c] = static_cast<uint8_t>((src[c] * a + 255 * (255 - a) + 127) / 255);
+        dst[c] =
+            static_cast<uint8_t>((src[c] * a + 255 * (255 - a) + 127) / 255);
       }
       src += m.channels();
       dst += colour_channels;
@@ -400,7 +415,8 @@ cv::Mat CompositeOnWhite(const cv::Mat& m) {
   return out;
 }
 
-StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size, const std::string& name,
+StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size,
+                             const std::string& name,
                              const ImageLoadOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   const std::string prefix = "cannot load image " + QuotePath(name) + ": ";
@@ -408,19 +424,22 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size, const std::string
     return DataLoss(prefix + "the file is empty (0 bytes); pass a " +
                     "complete image file");
   }
-  if (static_cast<uint64_t>(size) > static_cast<uint64_t>(options.max_file_bytes)) {
-    return ResourceExhausted(prefix + "the file has " + std::to_string(size) +
-                             " bytes, more than ImageLoadOptions.max_file_bytes = " +
-                             std::to_string(options.max_file_bytes) +
-                             "; recompress it or raise max_file_bytes");
+  if (static_cast<uint64_t>(size) >
+      static_cast<uint64_t>(options.max_file_bytes)) {
+    return ResourceExhausted(
+        prefix + "the file has " + std::to_string(size) +
+        " bytes, more than ImageLoadOptions.max_file_bytes = " +
+        std::to_string(options.max_file_bytes) +
+        "; recompress it or raise max_file_bytes");
   }
 
   // The header is read before decoding so that the pixel limit protects the
   // allocation the decoder would make.
   const internal::ImageHeader header = internal::ReadImageHeader(data, size);
   if (header.format.empty()) {
-    return DataLoss(prefix + "not a recognised image format (the file starts with bytes " +
-                    HexPrefix(data, size) + "); accepted formats: " + kAcceptedFormats);
+    return DataLoss(
+        prefix + "not a recognised image format (the file starts with bytes " +
+        HexPrefix(data, size) + "); accepted formats: " + kAcceptedFormats);
   }
   if (header.truncated) {
     return DataLoss(prefix + "the " + header.format + " file is truncated (" +
@@ -428,38 +447,42 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size, const std::string
                     "re-export or re-download it");
   }
   if (header.width && header.height) {
-    PARSIMONY_RETURN_IF_ERROR(
-        CheckSize(prefix, header.format, *header.width, *header.height, options));
+    PARSIMONY_RETURN_IF_ERROR(CheckSize(prefix, header.format, *header.width,
+                                        *header.height, options));
   }
 
   // JPEG has no alpha, and without IMREAD_UNCHANGED OpenCV applies the EXIF
   // orientation, which is what the photographer saw.
-  const int flags = header.format == "JPEG" ? cv::IMREAD_ANYCOLOR | cv::IMREAD_ANYDEPTH
-                                            : cv::IMREAD_UNCHANGED;
+  const int flags = header.format == "JPEG"
+                        ? cv::IMREAD_ANYCOLOR | cv::IMREAD_ANYDEPTH
+                        : cv::IMREAD_UNCHANGED;
   cv::Mat decoded;
   std::string exception_text;
   try {
     // imdecode only reads the buffer; the const_cast is for cv::Mat's API.
-    const cv::Mat buffer(1, static_cast<int>(size), CV_8U, const_cast<uint8_t*>(data));
+    const cv::Mat buffer(1, static_cast<int>(size), CV_8U,
+                         const_cast<uint8_t*>(data));
     decoded = cv::imdecode(buffer, flags);
   } catch (const cv::Exception& e) {
     exception_text = e.err;
   } catch (const std::bad_alloc&) {
     return ResourceExhausted(prefix + "out of memory while decoding the " +
-                             header.format + " image; lower max_pixels or free memory");
+                             header.format +
+                             " image; lower max_pixels or free memory");
   } catch (const std::exception& e) {
     exception_text = e.what();
   }
   if (decoded.empty()) {
     if (header.format == "OpenEXR") {
-      return InvalidArgument(prefix + "OpenCV reads OpenEXR only when the environment " +
-                             "sets OPENCV_IO_ENABLE_OPENEXR=1; set it or convert the " +
-                             "image to 16-bit PNG or TIFF");
+      return InvalidArgument(
+          prefix + "OpenCV reads OpenEXR only when the environment " +
+          "sets OPENCV_IO_ENABLE_OPENEXR=1; set it or convert the " +
+          "image to 16-bit PNG or TIFF");
     }
     if (!cv::haveImageWriter(std::string("x") + ExtensionOf(header.format))) {
-      return InvalidArgument(prefix + "this build of OpenCV cannot decode " +
-                             header.format + " images; convert it to PNG (accepted: " +
-                             kAcceptedFormats + ")");
+      return InvalidArgument(
+          prefix + "this build of OpenCV cannot decode " + header.format +
+          " images; convert it to PNG (accepted: " + kAcceptedFormats + ")");
     }
     std::string detail;
     if (!exception_text.empty()) {
@@ -469,8 +492,8 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size, const std::string
       detail = " (OpenCV: " + exception_text + ")";
     }
     return DataLoss(prefix + "the " + header.format +
-                    " data is corrupt or truncated and cannot be decoded" + detail +
-                    "; re-export or re-download it");
+                    " data is corrupt or truncated and cannot be decoded" +
+                    detail + "; re-export or re-download it");
   }
   PARSIMONY_RETURN_IF_ERROR(
       CheckSize(prefix, header.format, decoded.cols, decoded.rows, options));
@@ -481,25 +504,37 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size, const std::string
   image.channels = decoded.channels();
   image.format = header.format;
   switch (decoded.depth()) {
-    case CV_16U: image.bit_depth = 16; break;
-    case CV_32F: image.bit_depth = 32; break;
-    case CV_64F: image.bit_depth = 64; break;
-    default: image.bit_depth = 8; break;
+    case CV_16U:
+      image.bit_depth = 16;
+      break;
+    case CV_32F:
+      image.bit_depth = 32;
+      break;
+    case CV_64F:
+      image.bit_depth = 64;
+      break;
+    default:
+      image.bit_depth = 8;
+      break;
   }
 
   StatusOr<cv::Mat> eight = ToEightBit(decoded, prefix);
   if (!eight.ok()) return eight.status();
   cv::Mat pixels = std::move(eight).value();
   decoded.release();
-  if (pixels.channels() == 2 || pixels.channels() == 4) pixels = CompositeOnWhite(pixels);
+  if (pixels.channels() == 2 || pixels.channels() == 4)
+    pixels = CompositeOnWhite(pixels);
   if (pixels.channels() != 1 && pixels.channels() != 3) {
-    return InvalidArgument(prefix + "it has " + std::to_string(image.channels) +
-                           " channels; Parsimony reads 1 to 4, convert it to PNG");
+    return InvalidArgument(
+        prefix + "it has " + std::to_string(image.channels) +
+        " channels; Parsimony reads 1 to 4, convert it to PNG");
   }
   try {
-    if (options.color == ImageLoadOptions::Color::kGray && pixels.channels() == 3) {
+    if (options.color == ImageLoadOptions::Color::kGray &&
+        pixels.channels() == 3) {
       cv::cvtColor(pixels, pixels, cv::COLOR_BGR2GRAY);
-    } else if (options.color == ImageLoadOptions::Color::kBgr && pixels.channels() == 1) {
+    } else if (options.color == ImageLoadOptions::Color::kBgr &&
+               pixels.channels() == 1) {
       cv::cvtColor(pixels, pixels, cv::COLOR_GRAY2BGR);
     }
   } catch (const cv::Exception& e) {
@@ -513,23 +548,25 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size, const std::string
 
 Status ImageLoadOptions::Check() const {
   if (max_pixels <= 0) {
-    return InvalidArgument("ImageLoadOptions.max_pixels = " + std::to_string(max_pixels) +
-                           " is invalid: it must be > 0");
+    return InvalidArgument(
+        "ImageLoadOptions.max_pixels = " + std::to_string(max_pixels) +
+        " is invalid: it must be > 0");
   }
   if (max_file_bytes <= 0 || max_file_bytes > INT_MAX) {
-    return InvalidArgument("ImageLoadOptions.max_file_bytes = " +
-                           std::to_string(max_file_bytes) +
-                           " is invalid: it must be in [1, 2147483647]");
+    return InvalidArgument(
+        "ImageLoadOptions.max_file_bytes = " + std::to_string(max_file_bytes) +
+        " is invalid: it must be in [1, 2147483647]");
   }
   if (color != Color::kKeep && color != Color::kGray && color != Color::kBgr) {
-    return InvalidArgument("ImageLoadOptions.color = " +
-                           std::to_string(static_cast<int>(color)) +
-                           " is invalid: it must be kKeep, kGray or kBgr");
+    return InvalidArgument(
+        "ImageLoadOptions.color = " + std::to_string(static_cast<int>(color)) +
+        " is invalid: it must be kKeep, kGray or kBgr");
   }
   return Status::Ok();
 }
 
-StatusOr<LoadedImage> LoadImage(const std::string& path, const ImageLoadOptions& options) {
+StatusOr<LoadedImage> LoadImage(const std::string& path,
+                                const ImageLoadOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   const std::string prefix = "cannot load image " + QuotePath(path) + ": ";
   // stat first: the size limit must hold before the file is read, and the
@@ -546,15 +583,16 @@ StatusOr<LoadedImage> LoadImage(const std::string& path, const ImageLoadOptions&
     return InvalidArgument(prefix + "it is a directory; pass an image file");
   }
   if (S_ISREG(st.st_mode) && st.st_size > options.max_file_bytes) {
-    return ResourceExhausted(prefix + "the file has " + std::to_string(st.st_size) +
-                             " bytes, more than ImageLoadOptions.max_file_bytes = " +
-                             std::to_string(options.max_file_bytes) +
-                             "; recompress it or raise max_file_bytes");
+    return ResourceExhausted(
+        prefix + "the file has " + std::to_string(st.st_size) +
+        " bytes, more than ImageLoadOptions.max_file_bytes = " +
+        std::to_string(options.max_file_bytes) +
+        "; recompress it or raise max_file_bytes");
   }
   StatusOr<std::string> bytes = ReadFile(path);
   if (!bytes.ok()) return bytes.status();
-  return Decode(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size(), path,
-                options);
+  return Decode(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size(),
+                path, options);
 }
 
 StatusOr<LoadedImage> DecodeImage(const std::vector<uint8_t>& bytes,
@@ -567,12 +605,14 @@ Status WritePng(const std::string& path, const cv::Mat& image) {
   const std::string prefix = "cannot write PNG " + QuotePath(path) + ": ";
   if (image.empty()) return InvalidArgument(prefix + "the image is empty");
   if (image.depth() != CV_8U && image.depth() != CV_16U) {
-    return InvalidArgument(prefix + "PNG holds 8- or 16-bit unsigned samples; " +
+    return InvalidArgument(prefix +
+                           "PNG holds 8- or 16-bit unsigned samples; " +
                            "convert the image with cv::Mat::convertTo");
   }
   if (image.channels() != 1 && image.channels() != 3 && image.channels() != 4) {
-    return InvalidArgument(prefix + "the image has " + std::to_string(image.channels()) +
-                           " channels; PNG takes 1 (gray), 3 (BGR) or 4 (BGRA)");
+    return InvalidArgument(
+        prefix + "the image has " + std::to_string(image.channels()) +
+        " channels; PNG takes 1 (gray), 3 (BGR) or 4 (BGRA)");
   }
   std::vector<uint8_t> encoded;
   try {
@@ -583,7 +623,8 @@ Status WritePng(const std::string& path, const cv::Mat& image) {
     return Internal(prefix + "OpenCV failed to encode the image: " + e.err);
   }
   return WriteFileAtomically(
-      path, std::string(reinterpret_cast<const char*>(encoded.data()), encoded.size()));
+      path, std::string(reinterpret_cast<const char*>(encoded.data()),
+                        encoded.size()));
 }
 
 }  // namespace parsimony::io

@@ -6,11 +6,10 @@
 #define PARSIMONY_IO_IMAGE_H_
 
 #include <cstdint>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <opencv2/core.hpp>
 
 #include "engine/status.h"
 

@@ -13,8 +13,8 @@ Status WriteJson(const std::string& path, const nlohmann::json& value) {
     text = value.dump(2, ' ', /*ensure_ascii=*/false,
                       nlohmann::json::error_handler_t::replace);
   } catch (const nlohmann::json::exception& e) {
-    return InvalidArgument("cannot write JSON " + internal::QuotePath(path) + ": " +
-                           e.what());
+    return InvalidArgument("cannot write JSON " + internal::QuotePath(path) +
+                           ": " + e.what());
   }
   text += '\n';
   return WriteFileAtomically(path, text);
@@ -47,13 +47,14 @@ StatusOr<nlohmann::json> ParseJson(const std::string& text,
     for (char& c : reason) {
       if (c == '\n' || c == '\r') c = ' ';
     }
-    return DataLoss("invalid JSON in " + internal::QuotePath(name_for_messages) +
-                    " at line " + std::to_string(line) + ", column " +
-                    std::to_string(column) + " (byte " + std::to_string(e.byte) +
-                    "): " + reason);
+    return DataLoss("invalid JSON in " +
+                    internal::QuotePath(name_for_messages) + " at line " +
+                    std::to_string(line) + ", column " +
+                    std::to_string(column) + " (byte " +
+                    std::to_string(e.byte) + "): " + reason);
   } catch (const nlohmann::json::exception& e) {
-    return DataLoss("invalid JSON in " + internal::QuotePath(name_for_messages) + ": " +
-                    e.what());
+    return DataLoss("invalid JSON in " +
+                    internal::QuotePath(name_for_messages) + ": " + e.what());
   }
 }
 

@@ -4,9 +4,8 @@
 #ifndef PARSIMONY_IO_JSON_REPORT_H_
 #define PARSIMONY_IO_JSON_REPORT_H_
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "engine/status.h"
 

@@ -17,15 +17,26 @@ std::string XmlEscape(const std::string& text) {
   out.reserve(text.size());
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&apos;";
+        break;
       default:
         // XML 1.0 allows no C0 controls but tab, newline and carriage return,
         // not even as character references.
-        if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n' && c != '\r') {
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t' && c != '\n' &&
+            c != '\r') {
           break;
         }
         out += c;
@@ -62,13 +73,16 @@ std::string HexColor(const Rgba& c) {
     return static_cast<int>(std::lround(std::min(v, 1.0) * 255));
   };
   char buf[8];
-  std::snprintf(buf, sizeof(buf), "#%02x%02x%02x", byte(c.r), byte(c.g), byte(c.b));
+  std::snprintf(buf, sizeof(buf), "#%02x%02x%02x", byte(c.r), byte(c.g),
+                byte(c.b));
   return buf;
 }
 
 double ClampUnit(double v) { return v >= 0 ? std::min(v, 1.0) : 0.0; }
 
-bool IsDegenerate(const LinearGradient& g) { return (g.p1 - g.p0).squaredNorm() == 0; }
+bool IsDegenerate(const LinearGradient& g) {
+  return (g.p1 - g.p0).squaredNorm() == 0;
+}
 
 // Writes the body in one pass and collects the gradients it refers to, which
 // go into <defs> before the body.
@@ -97,7 +111,8 @@ class Writer {
     Indent(depth);
     body_ += "<g";
     if (!group.id.empty()) body_ += " id=\"" + XmlEscape(group.id) + "\"";
-    if (group.opacity != 1) body_ += " opacity=\"" + Num(ClampUnit(group.opacity)) + "\"";
+    if (group.opacity != 1)
+      body_ += " opacity=\"" + Num(ClampUnit(group.opacity)) + "\"";
     if (group.children.empty()) {
       body_ += "/>\n";
       return;
@@ -164,12 +179,16 @@ class Writer {
       return HexColor(gradient.from);
     }
     const std::string id = NewGradientId();
-    defs_ += "    <linearGradient id=\"" + id + "\" gradientUnits=\"userSpaceOnUse\" x1=\"" +
-             Num(gradient.p0.x()) + "\" y1=\"" + Num(gradient.p0.y()) + "\" x2=\"" +
-             Num(gradient.p1.x()) + "\" y2=\"" + Num(gradient.p1.y()) + "\">\n";
-    for (const auto& [offset, color] : {std::pair{0, gradient.from}, std::pair{1, gradient.to}}) {
-      defs_ += "      <stop offset=\"" + std::to_string(offset) + "\" stop-color=\"" +
-               HexColor(color) + "\" stop-opacity=\"" + Num(ClampUnit(color.a)) + "\"/>\n";
+    defs_ += "    <linearGradient id=\"" + id +
+             "\" gradientUnits=\"userSpaceOnUse\" x1=\"" +
+             Num(gradient.p0.x()) + "\" y1=\"" + Num(gradient.p0.y()) +
+             "\" x2=\"" + Num(gradient.p1.x()) + "\" y2=\"" +
+             Num(gradient.p1.y()) + "\">\n";
+    for (const auto& [offset, color] :
+         {std::pair{0, gradient.from}, std::pair{1, gradient.to}}) {
+      defs_ += "      <stop offset=\"" + std::to_string(offset) +
+               "\" stop-color=\"" + HexColor(color) + "\" stop-opacity=\"" +
+               Num(ClampUnit(color.a)) + "\"/>\n";
     }
     defs_ += "    </linearGradient>\n";
     return "url(#" + id + ")";
@@ -195,9 +214,11 @@ class Writer {
     body_ += " fill=\"" + fill + "\"";
     if (fill != "none") {
       if (opacity != 1) body_ += " fill-opacity=\"" + Num(opacity) + "\"";
-      if (path.fill_rule == SvgFillRule::kEvenOdd) body_ += " fill-rule=\"evenodd\"";
+      if (path.fill_rule == SvgFillRule::kEvenOdd)
+        body_ += " fill-rule=\"evenodd\"";
     }
-    if (path.stroke && !std::holds_alternative<std::monostate>(path.stroke->paint)) {
+    if (path.stroke &&
+        !std::holds_alternative<std::monostate>(path.stroke->paint)) {
       const SvgStroke& s = *path.stroke;
       body_ += " stroke=\"" + Paint(s.paint, &opacity) + "\"";
       if (opacity != 1) body_ += " stroke-opacity=\"" + Num(opacity) + "\"";
@@ -207,7 +228,8 @@ class Writer {
       if (s.join == SvgLineJoin::kRound) body_ += " stroke-linejoin=\"round\"";
       if (s.join == SvgLineJoin::kBevel) body_ += " stroke-linejoin=\"bevel\"";
     }
-    if (path.opacity != 1) body_ += " opacity=\"" + Num(ClampUnit(path.opacity)) + "\"";
+    if (path.opacity != 1)
+      body_ += " opacity=\"" + Num(ClampUnit(path.opacity)) + "\"";
     body_ += "/>\n";
   }
 
@@ -224,13 +246,14 @@ class Writer {
 class Checker {
  public:
   Status Element(const SvgElement& element, const std::string& where) {
-    if (const auto* path = std::get_if<SvgPath>(&element)) return Path(*path, where);
+    if (const auto* path = std::get_if<SvgPath>(&element))
+      return Path(*path, where);
     const auto& group = std::get<SvgGroup>(element);
     PARSIMONY_RETURN_IF_ERROR(Id(group.id, where));
     PARSIMONY_RETURN_IF_ERROR(Opacity(group.opacity, where + ".opacity"));
     for (size_t i = 0; i < group.children.size(); ++i) {
-      PARSIMONY_RETURN_IF_ERROR(
-          Element(group.children[i], where + ".children[" + std::to_string(i) + "]"));
+      PARSIMONY_RETURN_IF_ERROR(Element(
+          group.children[i], where + ".children[" + std::to_string(i) + "]"));
     }
     return Status::Ok();
   }
@@ -254,14 +277,16 @@ class Checker {
   static Status Finite(const Vec2& p, const std::string& where) {
     if (std::isfinite(p.x()) && std::isfinite(p.y())) return Status::Ok();
     return InvalidArgument(where + " = (" + std::to_string(p.x()) + ", " +
-                           std::to_string(p.y()) + ") is invalid: coordinates must be finite");
+                           std::to_string(p.y()) +
+                           ") is invalid: coordinates must be finite");
   }
 
   static Status Color(const Rgba& c, const std::string& where) {
     for (const double v : {c.r, c.g, c.b, c.a}) {
       if (!(v >= 0 && v <= 1)) {
-        return InvalidArgument(where + " has a component " + std::to_string(v) +
-                               ", which is invalid: components must be in [0, 1]");
+        return InvalidArgument(
+            where + " has a component " + std::to_string(v) +
+            ", which is invalid: components must be in [0, 1]");
       }
     }
     return Status::Ok();
@@ -285,20 +310,23 @@ class Checker {
     if (path.stroke) {
       const double w = path.stroke->width_px;
       if (!(std::isfinite(w) && w > 0)) {
-        return InvalidArgument(where + ".stroke.width_px = " + std::to_string(w) +
+        return InvalidArgument(where +
+                               ".stroke.width_px = " + std::to_string(w) +
                                " is invalid: it must be > 0");
       }
-      PARSIMONY_RETURN_IF_ERROR(Paint(path.stroke->paint, where + ".stroke.paint"));
+      PARSIMONY_RETURN_IF_ERROR(
+          Paint(path.stroke->paint, where + ".stroke.paint"));
     }
     for (size_t i = 0; i < path.curves.size(); ++i) {
       const auto& pieces = path.curves[i].pieces;
       for (size_t j = 0; j < pieces.size(); ++j) {
         const auto& points = pieces[j].control_points();
-        const std::string at =
-            where + ".curves[" + std::to_string(i) + "].pieces[" + std::to_string(j) + "]";
+        const std::string at = where + ".curves[" + std::to_string(i) +
+                               "].pieces[" + std::to_string(j) + "]";
         if (points.size() < 2 || points.size() > 4) {
-          return InvalidArgument(at + " has " + std::to_string(points.size()) +
-                                 " control points, which is invalid: it must have 2 to 4");
+          return InvalidArgument(
+              at + " has " + std::to_string(points.size()) +
+              " control points, which is invalid: it must have 2 to 4");
         }
         for (const Vec2& p : points) PARSIMONY_RETURN_IF_ERROR(Finite(p, at));
       }
@@ -339,23 +367,24 @@ Status SvgOptions::Check() const {
 
 Status SvgDocument::Check() const {
   if (width_px <= 0 || height_px <= 0) {
-    return InvalidArgument("SvgDocument size " + std::to_string(width_px) + " x " +
-                           std::to_string(height_px) +
+    return InvalidArgument("SvgDocument size " + std::to_string(width_px) +
+                           " x " + std::to_string(height_px) +
                            " is invalid: width_px and height_px must be > 0");
   }
   if (background) {
-    for (const double v : {background->r, background->g, background->b, background->a}) {
+    for (const double v :
+         {background->r, background->g, background->b, background->a}) {
       if (!(v >= 0 && v <= 1)) {
-        return InvalidArgument("SvgDocument.background has a component " +
-                               std::to_string(v) +
-                               ", which is invalid: components must be in [0, 1]");
+        return InvalidArgument(
+            "SvgDocument.background has a component " + std::to_string(v) +
+            ", which is invalid: components must be in [0, 1]");
       }
     }
   }
   Checker checker;
   for (size_t i = 0; i < elements.size(); ++i) {
-    PARSIMONY_RETURN_IF_ERROR(
-        checker.Element(elements[i], "SvgDocument.elements[" + std::to_string(i) + "]"));
+    PARSIMONY_RETURN_IF_ERROR(checker.Element(
+        elements[i], "SvgDocument.elements[" + std::to_string(i) + "]"));
   }
   return Status::Ok();
 }
@@ -371,12 +400,13 @@ std::string SvgDocument::ToString(const SvgOptions& options) const {
   const std::string w = std::to_string(width_px);
   const std::string h = std::to_string(height_px);
   std::string out = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  out += "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"" + w +
-         "\" height=\"" + h + "\" viewBox=\"0 0 " + w + " " + h + "\">\n";
-  if (!writer.defs().empty()) out += "  <defs>\n" + writer.defs() + "  </defs>\n";
+  out += "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"" +
+         w + "\" height=\"" + h + "\" viewBox=\"0 0 " + w + " " + h + "\">\n";
+  if (!writer.defs().empty())
+    out += "  <defs>\n" + writer.defs() + "  </defs>\n";
   if (background) {
-    out += "  <rect x=\"0\" y=\"0\" width=\"" + w + "\" height=\"" + h + "\" fill=\"" +
-           HexColor(*background) + "\"";
+    out += "  <rect x=\"0\" y=\"0\" width=\"" + w + "\" height=\"" + h +
+           "\" fill=\"" + HexColor(*background) + "\"";
     if (background->a != 1) {
       out += " fill-opacity=\"" + writer.Num(ClampUnit(background->a)) + "\"";
     }
@@ -392,8 +422,9 @@ Status WriteSvg(const std::string& path, const SvgDocument& document,
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   const Status valid = document.Check();
   if (!valid.ok()) {
-    return Status(valid.code(),
-                  "cannot write SVG " + internal::QuotePath(path) + ": " + valid.message());
+    return Status(valid.code(), "cannot write SVG " +
+                                    internal::QuotePath(path) + ": " +
+                                    valid.message());
   }
   return WriteFileAtomically(path, document.ToString(options));
 }

@@ -146,10 +146,13 @@ StatusOr<Journal> Journal::Open(const std::string& path) {
     if (line.empty()) continue;
     // A line cut short by a crash does not parse; its job reruns.
     nlohmann::json entry = nlohmann::json::parse(line, nullptr, false);
-    if (entry.is_discarded() || !entry.is_object() || !entry.contains("input")) {
+    if (entry.is_discarded() || !entry.is_object() || !entry.contains("input") ||
+        !entry["input"].is_string()) {
       continue;
     }
-    journal.entries_[entry["input"].get<std::string>()] = std::move(entry);
+    // The key first: in `a[k] = std::move(e)` C++17 moves e before a[k].
+    const std::string key = entry["input"].get<std::string>();
+    journal.entries_[key] = std::move(entry);
   }
   return journal;
 }
@@ -161,7 +164,7 @@ const nlohmann::json* Journal::Find(const std::string& input) const {
 
 Status Journal::Append(const nlohmann::json& entry) {
   const std::string line = entry.dump() + "\n";
-  const int fd = ::open(path_.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
+  const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
   if (fd < 0) {
     return FailedPrecondition("cannot open batch journal \"" + path_ +
                               "\": " + std::strerror(errno));

@@ -3,6 +3,7 @@
 # small generated inputs). `ctest -L unit` runs the quick ones alone.
 
 add_library(parsimony_test_support STATIC
+  support/drawings.cc
   support/metrics.cc
   support/test_main.cc
 )
@@ -24,6 +25,9 @@ function(parsimony_add_test)
   endif()
   set_tests_properties(${T_NAME} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT})
 endfunction()
+
+add_executable(parsimony_make_examples support/make_examples.cc)
+target_link_libraries(parsimony_make_examples PRIVATE parsimony_test_support)
 
 add_subdirectory(engine)
 add_subdirectory(io)

@@ -1,12 +1,12 @@
 #include "io/file_util.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "tests/io/temp_dir.h"
 
@@ -52,7 +52,8 @@ TEST(WriteFileAtomicallyTest, MissingDirectoryIsNotFound) {
   const Status status = WriteFileAtomically(path, "x");
   EXPECT_EQ(status.code(), StatusCode::kNotFound) << status.ToString();
   ExpectOneLineNaming(status, path);
-  EXPECT_NE(status.message().find("No such file or directory"), std::string::npos)
+  EXPECT_NE(status.message().find("No such file or directory"),
+            std::string::npos)
       << status.message();
   EXPECT_EQ(Listing(dir.path()), std::vector<std::string>{});
 }
@@ -65,7 +66,8 @@ TEST(WriteFileAtomicallyTest, UnwritableDirectoryFailsAndLeavesNothing) {
   const Status status = WriteFileAtomically(path, "x");
   EXPECT_FALSE(status.ok());
   ExpectOneLineNaming(status, path);
-  EXPECT_NE(status.message().find("Not a directory"), std::string::npos) << status.message();
+  EXPECT_NE(status.message().find("Not a directory"), std::string::npos)
+      << status.message();
   EXPECT_EQ(Listing(dir.path()), std::vector<std::string>{"blocker"});
 }
 
@@ -78,14 +80,16 @@ TEST(WriteFileAtomicallyTest, ReadOnlyDirectoryFailsWhenNotRoot) {
                                            std::filesystem::perms::owner_exec);
   const Status status = WriteFileAtomically(locked + "/out.txt", "x");
   std::filesystem::permissions(locked, std::filesystem::perms::owner_all);
-  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition) << status.ToString();
+  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition)
+      << status.ToString();
   ExpectOneLineNaming(status, locked + "/out.txt");
 }
 
 TEST(WriteFileAtomicallyTest, TargetIsADirectory) {
   TempDir dir;
   const Status status = WriteFileAtomically(dir.path(), "x");
-  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition) << status.ToString();
+  EXPECT_EQ(status.code(), StatusCode::kFailedPrecondition)
+      << status.ToString();
   ExpectOneLineNaming(status, dir.path());
 }
 
@@ -96,7 +100,8 @@ TEST(WriteFileAtomicallyTest, ConcurrentWritersOfOnePathAllSucceed) {
   std::vector<Status> results(8);
   for (int i = 0; i < 8; ++i) {
     threads.emplace_back([&, i] {
-      results[i] = WriteFileAtomically(path, std::string(1000, static_cast<char>('a' + i)));
+      results[i] = WriteFileAtomically(
+          path, std::string(1000, static_cast<char>('a' + i)));
     });
   }
   for (auto& t : threads) t.join();

@@ -1,11 +1,11 @@
 #include "io/image.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
+#include <opencv2/imgcodecs.hpp>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include "tests/io/temp_dir.h"
 
@@ -30,7 +30,8 @@ cv::Mat TestImage() {
 // Asserts that `result` failed with `code` and a one-line message naming
 // `file`.
 template <typename T>
-void ExpectError(const StatusOr<T>& result, StatusCode code, const std::string& file) {
+void ExpectError(const StatusOr<T>& result, StatusCode code,
+                 const std::string& file) {
   ASSERT_FALSE(result.ok());
   const Status& s = result.status();
   EXPECT_EQ(s.code(), code) << s.ToString();
@@ -44,21 +45,25 @@ std::string PngHeaderOnly(uint32_t width, uint32_t height) {
   std::string png = "\x89PNG\r\n\x1a\n";
   png += std::string("\0\0\0\x0d", 4) + "IHDR";
   for (const uint32_t v : {width, height}) {
-    for (int shift = 24; shift >= 0; shift -= 8) png += static_cast<char>((v >> shift) & 0xff);
+    for (int shift = 24; shift >= 0; shift -= 8)
+      png += static_cast<char>((v >> shift) & 0xff);
   }
   png += std::string("\x08\x02\0\0\0", 5);
   png += std::string(4, '\0');  // CRC, deliberately wrong
   return png;
 }
 
-TEST(ImageLoadOptionsTest, DefaultsAreValid) { EXPECT_TRUE(ImageLoadOptions().Check().ok()); }
+TEST(ImageLoadOptionsTest, DefaultsAreValid) {
+  EXPECT_TRUE(ImageLoadOptions().Check().ok());
+}
 
 TEST(ImageLoadOptionsTest, NegativeMaxPixelsIsInvalid) {
   ImageLoadOptions options;
   options.max_pixels = -1;
   const Status status = options.Check();
   EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(status.message().find("ImageLoadOptions.max_pixels = -1"), std::string::npos)
+  EXPECT_NE(status.message().find("ImageLoadOptions.max_pixels = -1"),
+            std::string::npos)
       << status.message();
 }
 
@@ -92,7 +97,8 @@ TEST(LoadImageTest, EmptyFileIsDataLoss) {
   TempDir dir;
   const std::string path = dir.Write("empty.png", "");
   ExpectError(LoadImage(path), StatusCode::kDataLoss, path);
-  EXPECT_NE(LoadImage(path).status().message().find("empty"), std::string::npos);
+  EXPECT_NE(LoadImage(path).status().message().find("empty"),
+            std::string::npos);
 }
 
 TEST(LoadImageTest, TextFileIsNotAnImageAndTheMessageListsFormats) {
@@ -104,21 +110,25 @@ TEST(LoadImageTest, TextFileIsNotAnImageAndTheMessageListsFormats) {
   for (const char* format : {"PNG", "JPEG", "BMP", "TIFF", "WebP", "PNM"}) {
     EXPECT_NE(message.find(format), std::string::npos) << message;
   }
-  EXPECT_NE(message.find("68 65 6c 6c 6f"), std::string::npos) << message;  // "hello"
+  EXPECT_NE(message.find("68 65 6c 6c 6f"), std::string::npos)
+      << message;  // "hello"
 }
 
 TEST(LoadImageTest, TruncatedPngIsDataLoss) {
   TempDir dir;
   const std::string png = Encode(".png", TestImage());
-  const std::string path = dir.Write("truncated.png", png.substr(0, png.size() / 2));
+  const std::string path =
+      dir.Write("truncated.png", png.substr(0, png.size() / 2));
   ExpectError(LoadImage(path), StatusCode::kDataLoss, path);
 }
 
 TEST(LoadImageTest, PngCutInsideItsHeaderIsDataLoss) {
   TempDir dir;
-  const std::string path = dir.Write("stub.png", Encode(".png", TestImage()).substr(0, 12));
+  const std::string path =
+      dir.Write("stub.png", Encode(".png", TestImage()).substr(0, 12));
   ExpectError(LoadImage(path), StatusCode::kDataLoss, path);
-  EXPECT_NE(LoadImage(path).status().message().find("truncated"), std::string::npos);
+  EXPECT_NE(LoadImage(path).status().message().find("truncated"),
+            std::string::npos);
 }
 
 TEST(LoadImageTest, CorruptIdatIsDataLoss) {
@@ -127,7 +137,8 @@ TEST(LoadImageTest, CorruptIdatIsDataLoss) {
   const size_t idat = png.find("IDAT");
   ASSERT_NE(idat, std::string::npos);
   ASSERT_GT(png.size(), idat + 200);
-  for (size_t i = idat + 4; i < idat + 200; ++i) png[i] = static_cast<char>(png[i] ^ 0x5a);
+  for (size_t i = idat + 4; i < idat + 200; ++i)
+    png[i] = static_cast<char>(png[i] ^ 0x5a);
   const std::string path = dir.Write("corrupt.png", png);
   ExpectError(LoadImage(path), StatusCode::kDataLoss, path);
 }
@@ -155,7 +166,8 @@ TEST(LoadImageTest, MaxPixelsSmallerThanARealImage) {
   ImageLoadOptions options;
   options.max_pixels = 64 * 48 - 1;
   for (const char* ext : {".png", ".jpg", ".bmp", ".ppm", ".tif", ".webp"}) {
-    const std::string path = dir.Write(std::string("real") + ext, Encode(ext, TestImage()));
+    const std::string path =
+        dir.Write(std::string("real") + ext, Encode(ext, TestImage()));
     ExpectError(LoadImage(path, options), StatusCode::kResourceExhausted, path);
   }
   options.max_pixels = 64 * 48;
@@ -175,7 +187,8 @@ TEST(LoadImageTest, BgrPngRoundTripsThroughWritePng) {
   const cv::Mat image = TestImage();
   const std::string path = dir.File("out.png");
   ASSERT_TRUE(WritePng(path, image).ok());
-  EXPECT_FALSE(std::filesystem::exists(path + ".tmp." + std::to_string(::getpid()) + ".0"));
+  EXPECT_FALSE(std::filesystem::exists(path + ".tmp." +
+                                       std::to_string(::getpid()) + ".0"));
   const auto loaded = LoadImage(path);
   ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
   EXPECT_EQ(loaded->format, "PNG");
@@ -200,15 +213,16 @@ TEST(LoadImageTest, SixteenBitGrayIsScaledToEightBits) {
   EXPECT_EQ(loaded->channels, 1);
   ASSERT_EQ(loaded->pixels.type(), CV_8UC1);
   const int expected[] = {0, 1, 4, 128, 255};  // round(v / 257)
-  for (int i = 0; i < 5; ++i) EXPECT_EQ(loaded->pixels.at<uint8_t>(0, i), expected[i]) << i;
+  for (int i = 0; i < 5; ++i)
+    EXPECT_EQ(loaded->pixels.at<uint8_t>(0, i), expected[i]) << i;
 }
 
 TEST(LoadImageTest, AlphaIsCompositedOnWhite) {
   TempDir dir;
   cv::Mat bgra(1, 3, CV_8UC4);
-  bgra.at<cv::Vec4b>(0, 0) = {0, 0, 0, 0};        // transparent black
-  bgra.at<cv::Vec4b>(0, 1) = {0, 0, 255, 128};    // half-transparent red
-  bgra.at<cv::Vec4b>(0, 2) = {10, 20, 30, 255};   // opaque
+  bgra.at<cv::Vec4b>(0, 0) = {0, 0, 0, 0};       // transparent black
+  bgra.at<cv::Vec4b>(0, 1) = {0, 0, 255, 128};   // half-transparent red
+  bgra.at<cv::Vec4b>(0, 2) = {10, 20, 30, 255};  // opaque
   const std::string path = dir.File("rgba.png");
   ASSERT_TRUE(WritePng(path, bgra).ok());
   const auto loaded = LoadImage(path);
@@ -240,7 +254,8 @@ TEST(LoadImageTest, ColorOptions) {
   ASSERT_TRUE(loaded.ok());
   EXPECT_EQ(loaded->pixels.type(), CV_8UC1);
 
-  const std::string colour_path = dir.Write("colour.png", Encode(".png", TestImage()));
+  const std::string colour_path =
+      dir.Write("colour.png", Encode(".png", TestImage()));
   options.color = ImageLoadOptions::Color::kGray;
   loaded = LoadImage(colour_path, options);
   ASSERT_TRUE(loaded.ok());
@@ -256,11 +271,13 @@ TEST(DecodeImageTest, DecodesFromMemoryAndNamesTheSource) {
   EXPECT_EQ(decoded->width, 64);
 
   const std::vector<uint8_t> junk = {'G', 'I', 'F', '8'};
-  ExpectError(DecodeImage(junk, "upload #4"), StatusCode::kDataLoss, "upload #4");
+  ExpectError(DecodeImage(junk, "upload #4"), StatusCode::kDataLoss,
+              "upload #4");
 }
 
 TEST(DecodeImageTest, GifIsRecognisedButNotDecodable) {
-  const std::string gif = std::string("GIF89a") + std::string("\x0a\0\x0a\0\0\0\0", 7) + ";";
+  const std::string gif =
+      std::string("GIF89a") + std::string("\x0a\0\x0a\0\0\0\0", 7) + ";";
   const std::vector<uint8_t> bytes(gif.begin(), gif.end());
   const auto result = DecodeImage(bytes, "anim.gif");
   if (cv::haveImageWriter("x.gif")) GTEST_SKIP() << "this OpenCV decodes GIF";
@@ -275,11 +292,13 @@ TEST(ReadImageHeaderTest, SizesOfEncodedImages) {
     const char* ext;
     const char* format;
   };
-  for (const Case& c : {Case{".png", "PNG"}, Case{".jpg", "JPEG"}, Case{".bmp", "BMP"},
-                        Case{".ppm", "PNM"}, Case{".pam", "PNM"}, Case{".pfm", "PFM"},
-                        Case{".tif", "TIFF"}, Case{".webp", "WebP"}}) {
+  for (const Case& c :
+       {Case{".png", "PNG"}, Case{".jpg", "JPEG"}, Case{".bmp", "BMP"},
+        Case{".ppm", "PNM"}, Case{".pam", "PNM"}, Case{".pfm", "PFM"},
+        Case{".tif", "TIFF"}, Case{".webp", "WebP"}}) {
     cv::Mat input = image;
-    if (std::string(c.ext) == ".pfm") image.convertTo(input, CV_32FC3, 1 / 255.0);
+    if (std::string(c.ext) == ".pfm")
+      image.convertTo(input, CV_32FC3, 1 / 255.0);
     const std::string bytes = Encode(c.ext, input);
     const internal::ImageHeader header = internal::ReadImageHeader(
         reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
@@ -290,36 +309,60 @@ TEST(ReadImageHeaderTest, SizesOfEncodedImages) {
   }
 }
 
+// Every prefix of every encoded format: the parser stays inside the buffer
+// (run under PARSIMONY_SANITIZE=address to see it) and never reports a size
+// other than the true one.
+TEST(ReadImageHeaderTest, PrefixesNeverReadOutOfBoundsOrLie) {
+  const cv::Mat image(30, 40, CV_8UC3, cv::Scalar(1, 2, 3));
+  for (const char* ext :
+       {".png", ".jpg", ".bmp", ".ppm", ".pam", ".tif", ".webp"}) {
+    const std::string bytes = Encode(ext, image);
+    for (size_t n = 0; n <= std::min<size_t>(bytes.size(), 2048); ++n) {
+      // A copy of exactly n bytes, so that ASan catches a read past it.
+      const std::vector<uint8_t> prefix(bytes.begin(), bytes.begin() + n);
+      const internal::ImageHeader header =
+          internal::ReadImageHeader(prefix.data(), n);
+      EXPECT_EQ(header.width.value_or(40), 40) << ext << " prefix " << n;
+      EXPECT_EQ(header.height.value_or(30), 30) << ext << " prefix " << n;
+    }
+  }
+}
+
 TEST(ReadImageHeaderTest, LosslessWebpAndGif) {
   std::vector<int> params = {cv::IMWRITE_WEBP_QUALITY, 101};  // > 100: lossless
   std::vector<uint8_t> webp;
-  ASSERT_TRUE(cv::imencode(".webp", cv::Mat(30, 40, CV_8UC3, cv::Scalar(9)), webp, params));
+  ASSERT_TRUE(cv::imencode(".webp", cv::Mat(30, 40, CV_8UC3, cv::Scalar(9)),
+                           webp, params));
   auto header = internal::ReadImageHeader(webp.data(), webp.size());
   EXPECT_EQ(header.format, "WebP");
   EXPECT_EQ(header.width.value_or(-1), 40);
   EXPECT_EQ(header.height.value_or(-1), 30);
 
-  const std::string gif = std::string("GIF87a") + std::string("\x2c\x01\x10\x00", 4);
-  header = internal::ReadImageHeader(reinterpret_cast<const uint8_t*>(gif.data()), gif.size());
+  const std::string gif =
+      std::string("GIF87a") + std::string("\x2c\x01\x10\x00", 4);
+  header = internal::ReadImageHeader(
+      reinterpret_cast<const uint8_t*>(gif.data()), gif.size());
   EXPECT_EQ(header.format, "GIF");
   EXPECT_EQ(header.width.value_or(-1), 300);
   EXPECT_EQ(header.height.value_or(-1), 16);
 }
 
 TEST(ReadImageHeaderTest, JpegWithLargeExifSegmentBeforeSof) {
-  const std::string jpeg = Encode(".jpg", cv::Mat(30, 40, CV_8UC1, cv::Scalar(5)));
+  const std::string jpeg =
+      Encode(".jpg", cv::Mat(30, 40, CV_8UC1, cv::Scalar(5)));
   // An APP1 segment of 60000 bytes after SOI.
   std::string app1 = "\xFF\xE1";
   app1 += static_cast<char>(60000 >> 8);
   app1 += static_cast<char>(60000 & 0xff);
   app1 += std::string(60000 - 2, 'e');
   const std::string bytes = jpeg.substr(0, 2) + app1 + jpeg.substr(2);
-  auto header = internal::ReadImageHeader(reinterpret_cast<const uint8_t*>(bytes.data()),
-                                          bytes.size());
+  auto header = internal::ReadImageHeader(
+      reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
   EXPECT_EQ(header.width.value_or(-1), 40);
   EXPECT_EQ(header.height.value_or(-1), 30);
 
-  header = internal::ReadImageHeader(reinterpret_cast<const uint8_t*>(bytes.data()), 1000);
+  header = internal::ReadImageHeader(
+      reinterpret_cast<const uint8_t*>(bytes.data()), 1000);
   EXPECT_TRUE(header.truncated);
 }
 
@@ -327,8 +370,10 @@ TEST(WritePngTest, RejectsUnsupportedImages) {
   TempDir dir;
   const std::string path = dir.File("bad.png");
   EXPECT_EQ(WritePng(path, cv::Mat()).code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(WritePng(path, cv::Mat(2, 2, CV_32FC1)).code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(WritePng(path, cv::Mat(2, 2, CV_8UC2)).code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(WritePng(path, cv::Mat(2, 2, CV_32FC1)).code(),
+            StatusCode::kInvalidArgument);
+  EXPECT_EQ(WritePng(path, cv::Mat(2, 2, CV_8UC2)).code(),
+            StatusCode::kInvalidArgument);
   EXPECT_FALSE(std::filesystem::exists(path));
 }
 

@@ -1,9 +1,9 @@
 #include "io/json_report.h"
 
+#include <gtest/gtest.h>
+
 #include <filesystem>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "io/file_util.h"
 #include "tests/io/temp_dir.h"
@@ -29,7 +29,8 @@ TEST(JsonReportTest, RoundTrip) {
   const StatusOr<std::string> text = ReadFile(path);
   ASSERT_TRUE(text.ok());
   EXPECT_EQ(text->back(), '\n');
-  EXPECT_NE(text->find("\n  \"acceptance\": ["), std::string::npos) << *text;  // pretty
+  EXPECT_NE(text->find("\n  \"acceptance\": ["), std::string::npos)
+      << *text;  // pretty
   for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
     EXPECT_EQ(entry.path().filename(), "report.json");
   }
@@ -38,10 +39,14 @@ TEST(JsonReportTest, RoundTrip) {
 TEST(JsonReportTest, InvalidUtf8IsReplacedNotFatal) {
   TempDir dir;
   const std::string path = dir.File("bad_utf8.json");
-  ASSERT_TRUE(WriteJson(path, {{"name", std::string("a\xff" "b")}}).ok());
+  ASSERT_TRUE(WriteJson(path, {{"name", std::string("a\xff"
+                                                    "b")}})
+                  .ok());
   const StatusOr<nlohmann::json> read = ReadJson(path);
   ASSERT_TRUE(read.ok()) << read.status().ToString();
-  EXPECT_EQ((*read)["name"], "a\xef\xbf\xbd" "b");
+  EXPECT_EQ((*read)["name"],
+            "a\xef\xbf\xbd"
+            "b");
 }
 
 TEST(JsonReportTest, MalformedJsonGivesFileAndPosition) {

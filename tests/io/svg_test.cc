@@ -1,12 +1,12 @@
 #include "io/svg.h"
 
+#include <gtest/gtest.h>
+
 #include <clocale>
 #include <cmath>
 #include <filesystem>
 #include <limits>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "io/file_util.h"
 #include "tests/io/temp_dir.h"
@@ -34,14 +34,17 @@ SvgDocument OnePath(SvgPath path) {
   return doc;
 }
 
-TEST(SvgOptionsTest, DefaultsAreValid) { EXPECT_TRUE(SvgOptions().Check().ok()); }
+TEST(SvgOptionsTest, DefaultsAreValid) {
+  EXPECT_TRUE(SvgOptions().Check().ok());
+}
 
 TEST(SvgOptionsTest, DecimalsOutOfRange) {
   SvgOptions options;
   options.decimals = 10;
   const Status status = options.Check();
   EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(status.message().find("SvgOptions.decimals = 10"), std::string::npos);
+  EXPECT_NE(status.message().find("SvgOptions.decimals = 10"),
+            std::string::npos);
 }
 
 TEST(FormatNumberTest, TrimsAndRounds) {
@@ -51,14 +54,16 @@ TEST(FormatNumberTest, TrimsAndRounds) {
   EXPECT_EQ(FormatNumber(1.0 / 3, 3), "0.333");
   EXPECT_EQ(FormatNumber(2.0 / 3, 3), "0.667");
   EXPECT_EQ(FormatNumber(-0.0001, 3), "0");
-  EXPECT_EQ(FormatNumber(-12.25, 1), "-12.2");  // ties to even on the binary value
+  EXPECT_EQ(FormatNumber(-12.25, 1),
+            "-12.2");  // ties to even on the binary value
   EXPECT_EQ(FormatNumber(7.6, 0), "8");
   EXPECT_EQ(FormatNumber(123456.789, 3), "123456.789");
 }
 
 TEST(FormatNumberTest, IgnoresTheProcessLocale) {
   const char* set = nullptr;
-  for (const char* name : {"de_DE.UTF-8", "de_DE.utf8", "fr_FR.UTF-8", "C.UTF-8"}) {
+  for (const char* name :
+       {"de_DE.UTF-8", "de_DE.utf8", "fr_FR.UTF-8", "C.UTF-8"}) {
     set = std::setlocale(LC_ALL, name);
     if (set != nullptr && std::string(name).rfind("C.", 0) != 0) break;
   }
@@ -79,11 +84,13 @@ TEST(SvgDocumentTest, HeaderHasSizeAndViewBox) {
   doc.background = Rgba{1, 1, 1, 1};
   const std::string svg = doc.ToString();
   EXPECT_EQ(svg.rfind("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n", 0), 0u);
-  EXPECT_NE(svg.find("xmlns=\"http://www.w3.org/2000/svg\""), std::string::npos);
+  EXPECT_NE(svg.find("xmlns=\"http://www.w3.org/2000/svg\""),
+            std::string::npos);
   EXPECT_EQ(Attribute(svg, "width"), "200");
   EXPECT_EQ(Attribute(svg, "height"), "150");
   EXPECT_EQ(Attribute(svg, "viewBox"), "0 0 200 150");
-  EXPECT_NE(svg.find("<rect x=\"0\" y=\"0\" width=\"200\" height=\"150\" fill=\"#ffffff\"/>"),
+  EXPECT_NE(svg.find("<rect x=\"0\" y=\"0\" width=\"200\" height=\"150\" "
+                     "fill=\"#ffffff\"/>"),
             std::string::npos)
       << svg;
   EXPECT_EQ(svg.substr(svg.size() - 7), "</svg>\n");
@@ -93,13 +100,15 @@ TEST(SvgDocumentTest, PathCommandsFollowTheDegree) {
   BezierPath curve;
   curve.pieces.push_back(Bezier({Vec2(0, 0), Vec2(10, 0)}));
   curve.pieces.push_back(Bezier({Vec2(10, 0), Vec2(15, 5), Vec2(20, 0)}));
-  curve.pieces.push_back(Bezier({Vec2(20, 0), Vec2(25, 5), Vec2(30, 5), Vec2(1.0 / 3, 10)}));
+  curve.pieces.push_back(
+      Bezier({Vec2(20, 0), Vec2(25, 5), Vec2(30, 5), Vec2(1.0 / 3, 10)}));
   curve.closed = true;
   SvgPath path;
   path.curves.push_back(curve);
   path.fill = Rgba{1, 0, 0, 1};
   const std::string svg = OnePath(path).ToString();
-  EXPECT_EQ(Attribute(svg, "d"), "M 0 0 L 10 0 Q 15 5 20 0 C 25 5 30 5 0.333 10 Z");
+  EXPECT_EQ(Attribute(svg, "d"),
+            "M 0 0 L 10 0 Q 15 5 20 0 C 25 5 30 5 0.333 10 Z");
   EXPECT_NE(svg.find(" Q "), std::string::npos);
   EXPECT_NE(svg.find(" C "), std::string::npos);
   EXPECT_EQ(Attribute(svg, "fill"), "#ff0000");
@@ -113,12 +122,15 @@ TEST(SvgDocumentTest, GapsStartNewSubpathsAndPolylinesFollow) {
   curve.pieces.push_back(Bezier({Vec2(20, 0), Vec2(30, 0)}));  // does not join
   SvgPath path;
   path.curves.push_back(curve);
-  path.polylines.push_back(Polyline{{Vec2(1, 1), Vec2(2, 1), Vec2(2, 2)}, true});
-  path.polylines.push_back(Polyline{{Vec2(5, 5)}, false});  // too short: skipped
+  path.polylines.push_back(
+      Polyline{{Vec2(1, 1), Vec2(2, 1), Vec2(2, 2)}, true});
+  path.polylines.push_back(
+      Polyline{{Vec2(5, 5)}, false});  // too short: skipped
   path.fill_rule = SvgFillRule::kEvenOdd;
   path.fill = Rgba{0, 0.5, 1, 0.25};
   const std::string svg = OnePath(path).ToString();
-  EXPECT_EQ(Attribute(svg, "d"), "M 0 0 L 10 0 M 20 0 L 30 0 M 1 1 L 2 1 2 2 Z");
+  EXPECT_EQ(Attribute(svg, "d"),
+            "M 0 0 L 10 0 M 20 0 L 30 0 M 1 1 L 2 1 2 2 Z");
   EXPECT_EQ(Attribute(svg, "fill"), "#0080ff");
   EXPECT_EQ(Attribute(svg, "fill-opacity"), "0.25");
   EXPECT_EQ(Attribute(svg, "fill-rule"), "evenodd");
@@ -152,18 +164,25 @@ TEST(SvgDocumentTest, LinearGradientInUserSpace) {
   gradient.to = Rgba{0, 0, 1, 0.5};
   SvgPath path;
   path.id = "gradient-0";  // collides with the writer's first choice
-  path.polylines.push_back(Polyline{{Vec2(20, 20), Vec2(180, 20), Vec2(180, 130)}, true});
+  path.polylines.push_back(
+      Polyline{{Vec2(20, 20), Vec2(180, 20), Vec2(180, 130)}, true});
   path.fill = gradient;
   const std::string svg = OnePath(path).ToString();
   EXPECT_NE(svg.find("<defs>"), std::string::npos);
-  EXPECT_NE(svg.find("<linearGradient id=\"gradient-1\" gradientUnits=\"userSpaceOnUse\" "
-                     "x1=\"20\" y1=\"0\" x2=\"180\" y2=\"0\">"),
-            std::string::npos)
+  EXPECT_NE(
+      svg.find(
+          "<linearGradient id=\"gradient-1\" gradientUnits=\"userSpaceOnUse\" "
+          "x1=\"20\" y1=\"0\" x2=\"180\" y2=\"0\">"),
+      std::string::npos)
       << svg;
-  EXPECT_NE(svg.find("<stop offset=\"0\" stop-color=\"#ff0000\" stop-opacity=\"1\"/>"),
-            std::string::npos);
-  EXPECT_NE(svg.find("<stop offset=\"1\" stop-color=\"#0000ff\" stop-opacity=\"0.5\"/>"),
-            std::string::npos);
+  EXPECT_NE(
+      svg.find(
+          "<stop offset=\"0\" stop-color=\"#ff0000\" stop-opacity=\"1\"/>"),
+      std::string::npos);
+  EXPECT_NE(
+      svg.find(
+          "<stop offset=\"1\" stop-color=\"#0000ff\" stop-opacity=\"0.5\"/>"),
+      std::string::npos);
   EXPECT_NE(svg.find("fill=\"url(#gradient-1)\""), std::string::npos);
   EXPECT_TRUE(OnePath(path).Check().ok());
 }
@@ -174,7 +193,8 @@ TEST(SvgDocumentTest, DegenerateGradientIsItsStartColour) {
   gradient.from = Rgba{0, 1, 0, 0.5};
   gradient.to = Rgba{0, 0, 1, 1};
   SvgPath path;
-  path.polylines.push_back(Polyline{{Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, true});
+  path.polylines.push_back(
+      Polyline{{Vec2(0, 0), Vec2(10, 0), Vec2(10, 10)}, true});
   path.fill = gradient;
   const std::string svg = OnePath(path).ToString();
   EXPECT_EQ(svg.find("linearGradient"), std::string::npos);
@@ -224,14 +244,16 @@ TEST(SvgDocumentTest, CheckRejectsBrokenDocuments) {
   nan.polylines[0].points[1].x() = std::numeric_limits<double>::quiet_NaN();
   Status status = OnePath(nan).Check();
   EXPECT_EQ(status.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(status.message().find("SvgDocument.elements[0].polylines[0]"), std::string::npos)
+  EXPECT_NE(status.message().find("SvgDocument.elements[0].polylines[0]"),
+            std::string::npos)
       << status.message();
 
   SvgPath thin = good;
   thin.stroke = SvgStroke{};
   thin.stroke->width_px = 0;
   status = OnePath(thin).Check();
-  EXPECT_NE(status.message().find("stroke.width_px = 0"), std::string::npos) << status.message();
+  EXPECT_NE(status.message().find("stroke.width_px = 0"), std::string::npos)
+      << status.message();
 
   SvgPath opaque = good;
   opaque.opacity = 1.5;
@@ -246,7 +268,8 @@ TEST(SvgDocumentTest, CheckRejectsBrokenDocuments) {
   std::get<SvgPath>(duplicate.elements[0]).id = "same";
   std::get<SvgPath>(duplicate.elements[1]).id = "same";
   status = duplicate.Check();
-  EXPECT_NE(status.message().find("SvgDocument.elements[1].id"), std::string::npos)
+  EXPECT_NE(status.message().find("SvgDocument.elements[1].id"),
+            std::string::npos)
       << status.message();
 }
 
@@ -279,7 +302,8 @@ TEST(WriteSvgTest, Errors) {
   const std::string unwritable = dir.File("missing-dir/out.svg");
   status = WriteSvg(unwritable, valid);
   EXPECT_EQ(status.code(), StatusCode::kNotFound) << status.ToString();
-  EXPECT_NE(status.message().find(unwritable), std::string::npos) << status.message();
+  EXPECT_NE(status.message().find(unwritable), std::string::npos)
+      << status.message();
   EXPECT_EQ(status.message().find('\n'), std::string::npos);
 }
 

@@ -2,13 +2,12 @@
 #ifndef PARSIMONY_TESTS_IO_TEMP_DIR_H_
 #define PARSIMONY_TESTS_IO_TEMP_DIR_H_
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace parsimony::io {
 
@@ -17,7 +16,8 @@ class TempDir {
   TempDir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     std::string name = "parsimony_io_" + std::to_string(::getpid());
-    if (info != nullptr) name += std::string("_") + info->test_suite_name() + "_" + info->name();
+    if (info != nullptr)
+      name += std::string("_") + info->test_suite_name() + "_" + info->name();
     path_ = std::filesystem::temp_directory_path() / name;
     std::filesystem::remove_all(path_);
     std::filesystem::create_directories(path_);
@@ -30,10 +30,13 @@ class TempDir {
   TempDir& operator=(const TempDir&) = delete;
 
   std::string path() const { return path_.string(); }
-  std::string File(const std::string& name) const { return (path_ / name).string(); }
+  std::string File(const std::string& name) const {
+    return (path_ / name).string();
+  }
 
   // Writes `contents` to `name` in the directory and returns its path.
-  std::string Write(const std::string& name, const std::string& contents) const {
+  std::string Write(const std::string& name,
+                    const std::string& contents) const {
     const std::string file = File(name);
     std::ofstream(file, std::ios::binary) << contents;
     return file;

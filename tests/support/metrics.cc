@@ -8,9 +8,9 @@
 
 namespace parsimony::testing {
 
-double Ssim(const cv::Mat& a, const cv::Mat& b) {
-  CHECK_EQ(a.size(), b.size());
-  CHECK_EQ(a.type(), b.type());
+namespace {
+
+double SsimOneChannel(const cv::Mat& a, const cv::Mat& b) {
   const double c1 = (0.01 * 255) * (0.01 * 255);
   const double c2 = (0.03 * 255) * (0.03 * 255);
   cv::Mat x, y;
@@ -29,10 +29,21 @@ double Ssim(const cv::Mat& a, const cv::Mat& b) {
   cv::Mat den = (mx.mul(mx) + my.mul(my) + c1).mul(sxx + syy + c2);
   cv::Mat map;
   cv::divide(num, den, map);
-  const cv::Scalar m = cv::mean(map);
+  return cv::mean(map)[0];
+}
+
+}  // namespace
+
+double Ssim(const cv::Mat& a, const cv::Mat& b) {
+  CHECK_EQ(a.size(), b.size());
+  CHECK_EQ(a.type(), b.type());
+  // Per channel: OpenCV's Mat + scalar adds to the first channel only.
+  std::vector<cv::Mat> ca, cb;
+  cv::split(a, ca);
+  cv::split(b, cb);
   double sum = 0;
-  for (int c = 0; c < a.channels(); ++c) sum += m[c];
-  return sum / a.channels();
+  for (size_t c = 0; c < ca.size(); ++c) sum += SsimOneChannel(ca[c], cb[c]);
+  return sum / ca.size();
 }
 
 double Psnr(const cv::Mat& a, const cv::Mat& b) {

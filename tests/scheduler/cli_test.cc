@@ -1,0 +1,223 @@
+// Runs the real `parsimony` binary as a user would, and checks exit codes,
+// messages, reports, and that batches resume and shard correctly.
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "tests/io/temp_dir.h"
+#include "tests/support/drawings.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace fs = std::filesystem;
+using io::TempDir;
+
+struct Outcome {
+  int code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs parsimony with `args` (shell words) and an optional environment prefix.
+Outcome RunParsimony(const std::string& args, const std::string& env = "") {
+  static int counter = 0;
+  const std::string err_file =
+      (fs::temp_directory_path() / ("parsimony_cli_err_" + std::to_string(::getpid()) +
+                                    "_" + std::to_string(counter++)))
+          .string();
+  const std::string cmd = env + " " PARSIMONY_BINARY_DIR "/scheduler/parsimony " + args +
+                          " 2>" + err_file;
+  Outcome o;
+  FILE* pipe = ::popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) o.out.append(buf.data(), n);
+  const int status = ::pclose(pipe);
+  o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  std::ifstream in(err_file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  o.err = ss.str();
+  fs::remove(err_file);
+  return o;
+}
+
+int Lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+nlohmann::json ReadJsonFile(const std::string& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in);
+}
+
+std::string WriteDrawing(const TempDir& dir, const std::string& name, uint64_t seed) {
+  testing::DrawingOptions o;
+  o.width = 96;
+  o.height = 64;
+  o.num_curves = 3;
+  o.margin = 8;
+  o.seed = seed;
+  const std::string path = dir.File(name);
+  fs::create_directories(fs::path(path).parent_path());
+  cv::imwrite(path, testing::GenerateDrawing(o).image);
+  return path;
+}
+
+TEST(CliTest, HelpVersionAndUsageErrors) {
+  Outcome o = RunParsimony("--help");
+  EXPECT_EQ(o.code, 0);
+  EXPECT_NE(o.out.find("batch"), std::string::npos);
+  o = RunParsimony("--version");
+  EXPECT_EQ(o.code, 0);
+  EXPECT_EQ(o.out.rfind("parsimony ", 0), 0u);
+  o = RunParsimony("");
+  EXPECT_EQ(o.code, 2);
+  o = RunParsimony("frobnicate");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_EQ(Lines(o.err), 1);
+  EXPECT_NE(o.err.find("frobnicate"), std::string::npos);
+  o = RunParsimony("check --threads zero x.png");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_EQ(Lines(o.err), 1);
+  EXPECT_NE(o.err.find("--threads"), std::string::npos);
+  o = RunParsimony("check --color purple x.png");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("--color"), std::string::npos);
+}
+
+TEST(CliTest, BadImagesFailWithOneLineNamingTheFile) {
+  TempDir dir;
+  const std::string text = dir.Write("notes.png", "not an image at all");
+  const std::string empty = dir.Write("empty.png", "");
+  for (const std::string& path : {text, empty, dir.File("missing.png")}) {
+    const Outcome o = RunParsimony("check " + path);
+    EXPECT_EQ(o.code, 1) << path;
+    EXPECT_EQ(Lines(o.err), 1) << o.err;
+    EXPECT_NE(o.err.find(path), std::string::npos) << o.err;
+  }
+}
+
+TEST(CliTest, CheckWritesNormalizedImageAndReportWithOptionsUsed) {
+  TempDir dir;
+  const std::string in = WriteDrawing(dir, "d.png", 1);
+  const Outcome o = RunParsimony("check " + in + " -o " + dir.File("n.png") + " --color bgr --report " +
+                        dir.File("r.json") + " --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const cv::Mat normalized = cv::imread(dir.File("n.png"), cv::IMREAD_UNCHANGED);
+  EXPECT_EQ(normalized.channels(), 3);
+  const nlohmann::json report = ReadJsonFile(dir.File("r.json"));
+  EXPECT_EQ(report["status"], "ok");
+  EXPECT_EQ(report["result"]["width"], 96);
+  EXPECT_EQ(report["options"]["color"], "bgr");
+  EXPECT_EQ(report["options"]["max-pixels"], 100000000);
+  EXPECT_EQ(report["options"]["seed"], 1);
+}
+
+TEST(CliTest, PixelLimitIsAnOption) {
+  TempDir dir;
+  const std::string in = WriteDrawing(dir, "d.png", 2);
+  const Outcome o = RunParsimony("check " + in + " --max-pixels 1000");
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("pixels"), std::string::npos);
+}
+
+TEST(CliTest, BatchRecordsFailuresGoesOnAndResumesAfterACrash) {
+  TempDir dir;
+  for (int i = 0; i < 4; ++i) WriteDrawing(dir, "in/d" + std::to_string(i) + ".png", 10 + i);
+  dir.Write("in/broken.png", "\x89PNG\r\n\x1a\n garbage");
+  const std::string out = dir.File("out");
+  Outcome o = RunParsimony("batch check " + dir.File("in") + " -o " + out);
+  EXPECT_EQ(o.code, 1);  // one job failed
+  EXPECT_NE(o.err.find("broken.png"), std::string::npos);
+  const std::string journal = out + "/journal.jsonl";
+  std::ifstream j(journal);
+  std::string line;
+  std::vector<nlohmann::json> entries;
+  while (std::getline(j, line)) entries.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(entries.size(), 5u);
+  int failed = 0;
+  for (const auto& e : entries) failed += e["status"] == "failed";
+  EXPECT_EQ(failed, 1);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_TRUE(fs::exists(out + "/d" + std::to_string(i) + ".png"));
+    EXPECT_TRUE(fs::exists(out + "/d" + std::to_string(i) + ".json"));
+  }
+  for (const auto& f : fs::directory_iterator(out)) {
+    EXPECT_EQ(f.path().string().find(".tmp."), std::string::npos) << f.path();
+  }
+
+  // Simulate a crash after two jobs, the third journal line torn.
+  {
+    std::ofstream rewrite(journal, std::ios::trunc);
+    rewrite << entries[0].dump() << "\n" << entries[1].dump() << "\n"
+            << entries[2].dump().substr(0, 10);
+  }
+  const auto kept = fs::last_write_time(out + "/" +
+                                        fs::path(entries[0]["input"].get<std::string>())
+                                            .stem()
+                                            .string() +
+                                        ".json");
+  o = RunParsimony("batch check " + dir.File("in") + " -o " + out + " --quiet");
+  EXPECT_EQ(o.code, entries[2]["status"] == "failed" || entries[3]["status"] == "failed" ||
+                            entries[4]["status"] == "failed"
+                        ? 1
+                        : 0);
+  std::ifstream j2(journal);
+  std::set<std::string> done;
+  int parsed = 0;
+  while (std::getline(j2, line)) {
+    auto e = nlohmann::json::parse(line, nullptr, false);
+    if (e.is_discarded()) continue;
+    ++parsed;
+    done.insert(e["input"].get<std::string>());
+  }
+  EXPECT_EQ(done.size(), 5u);  // nothing lost
+  EXPECT_EQ(parsed, 5);        // nothing redone
+  EXPECT_EQ(kept, fs::last_write_time(out + "/" +
+                                      fs::path(entries[0]["input"].get<std::string>())
+                                          .stem()
+                                          .string() +
+                                      ".json"));
+}
+
+TEST(CliTest, SlurmShardsSplitTheInputsWithoutOverlap) {
+  TempDir dir;
+  for (int i = 0; i < 5; ++i) WriteDrawing(dir, "in/d" + std::to_string(i) + ".png", 20 + i);
+  std::multiset<std::string> done;
+  for (int task = 0; task < 2; ++task) {
+    const Outcome o = RunParsimony("batch check " + dir.File("in") + " -o " + dir.File("out") +
+                              " --shard auto --quiet",
+                          "SLURM_ARRAY_TASK_ID=" + std::to_string(task) +
+                              " SLURM_ARRAY_TASK_MIN=0 SLURM_ARRAY_TASK_COUNT=2");
+    ASSERT_EQ(o.code, 0) << o.err;
+    std::ifstream j(dir.File("out/journal.shard-" + std::to_string(task) + "-of-2.jsonl"));
+    std::string line;
+    while (std::getline(j, line)) {
+      done.insert(nlohmann::json::parse(line)["input"].get<std::string>());
+    }
+  }
+  EXPECT_EQ(done.size(), 5u);
+  std::set<std::string> unique(done.begin(), done.end());
+  EXPECT_EQ(unique.size(), 5u);
+  const Outcome bad = RunParsimony("batch check " + dir.File("in") + " -o " + dir.File("o2") +
+                          " --shard auto");
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("SLURM_ARRAY_TASK_ID"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
