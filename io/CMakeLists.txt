@@ -1,6 +1,7 @@
 # File formats and the file system: image loading with limits, SVG, JSON,
 # atomic writes. Depends on engine only; the models never include io/.
 add_library(parsimony_io STATIC
+  constraints.cc
   file_util.cc
   image.cc
   json_report.cc

@@ -1,6 +1,15 @@
-# The models (sketch, clipart, dpp) are added here as they land, each under
-# models/<name>/ with its sources listed in this target. Until the first one
-# lands the target only carries the dependencies every model shares.
-add_library(parsimony_models INTERFACE)
+# One folder per model; each model's sources are listed here. Models see
+# images as cv::Mat and return engine geometry: no files, no threads.
+add_library(parsimony_models STATIC
+  sketch/finalize.cc
+  sketch/fit.cc
+  sketch/graph.cc
+  sketch/hypergraph.cc
+  sketch/prune.cc
+  sketch/skeleton.cc
+  sketch/sketch.cc
+)
 add_library(parsimony::models ALIAS parsimony_models)
-target_link_libraries(parsimony_models INTERFACE parsimony::engine ${OpenCV_LIBS})
+target_include_directories(parsimony_models PUBLIC ${PARSIMONY_ROOT})
+target_link_libraries(parsimony_models PUBLIC
+  parsimony::engine ${OpenCV_LIBS} Ceres::ceres)

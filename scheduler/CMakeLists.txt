@@ -15,6 +15,7 @@ add_library(parsimony_cli STATIC
   check_command.cc
   cli.cc
   commands.cc
+  sketch_command.cc
 )
 target_link_libraries(parsimony_cli PUBLIC parsimony::scheduler parsimony::models)
 target_compile_definitions(parsimony_cli PRIVATE PARSIMONY_VERSION="${PROJECT_VERSION}")

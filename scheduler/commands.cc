@@ -1,6 +1,7 @@
 // The table of job commands: the one place that wires models to names.
 #include "scheduler/check_command.h"
 #include "scheduler/command.h"
+#include "scheduler/sketch_command.h"
 
 namespace parsimony::scheduler {
 
@@ -8,6 +9,8 @@ const std::vector<CommandInfo>& JobCommands() {
   static const std::vector<CommandInfo> kCommands = {
       {"check", "load an image as the models would and report it (-o writes it normalized)",
        ".png", MakeCheckCommand},
+      {"sketch", "line drawing to few, long Bézier curves with precise junctions (thesis ch. 4)",
+       ".svg", MakeSketchCommand},
   };
   return kCommands;
 }

@@ -28,7 +28,10 @@ endfunction()
 
 add_executable(parsimony_make_examples support/make_examples.cc)
 target_link_libraries(parsimony_make_examples PRIVATE parsimony_test_support)
+add_executable(parsimony_make_drawing support/make_drawing.cc)
+target_link_libraries(parsimony_make_drawing PRIVATE parsimony_test_support)
 
 add_subdirectory(engine)
 add_subdirectory(io)
+add_subdirectory(models)
 add_subdirectory(scheduler)

@@ -25,6 +25,10 @@ struct TopoGraph {
   struct Node {
     Vec2 position;       // pixel centre (a junction cluster's centroid)
     int degree = 0;      // number of edge ends here (a self-loop counts 2)
+    // Skeleton pixels the node stands for: 1 for an endpoint or a loop's
+    // node, the cluster size for a junction. Together with the chains'
+    // interior points they account for every skeleton pixel kept.
+    int num_pixels = 1;
   };
   struct Edge {
     int from = -1;       // node index at points.front()
@@ -40,6 +44,20 @@ struct TopoGraph {
 // form one node. A closed curve without junctions or ends gets one node, at
 // an arbitrary but deterministic pixel, and one loop edge. Isolated pixels
 // and chains shorter than 2 pixels are dropped.
+//
+// Guarantees: a pixel with one 8-neighbour is an endpoint node, a pixel with
+// three or more belongs to a junction node (8-connected such pixels are one
+// node, at their centroid); every other kept pixel is an interior point of
+// exactly one edge, so sum(points.size() - 2) + sum(num_pixels) equals the
+// number of non-isolated skeleton pixels. Interior points are 8-connected
+// in order; the step from an end node's position to the first interior point
+// is at most the node cluster's radius + 1.5 px. A self-loop with fewer than
+// 2 interior pixels is not an edge: its pixels count in the node's
+// num_pixels. A blob that thinning left in the middle of a line (2x2 block,
+// staircase corner) makes a junction node of degree 2: ExtractSkeleton's
+// output has none. Edges are ordered by their start node, then by the
+// raster order of the start pixel and its neighbours (E, NE, N, NW, W, SW,
+// S, SE): the result depends on the pixels only.
 TopoGraph BuildGraph(const cv::Mat& skeleton, const cv::Mat& thickness);
 
 }  // namespace parsimony::models::sketch

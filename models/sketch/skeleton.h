@@ -37,7 +37,11 @@ struct Skeleton {
   // frontiers plus the thinned open curves joined to them.
   cv::Mat skeleton;
   // CV_32FC1, local line thickness in pixels at skeleton pixels (0
-  // elsewhere): twice the number of growth steps that reached the pixel.
+  // elsewhere): twice the number of growth steps that reached the pixel,
+  // less one (the ink next to the paper is step 1, so a line w pixels wide,
+  // w odd, is w thick), and at least 1. Steps are Euclidean (chamfer 5x5):
+  // the estimate does not depend on the line's direction. On open curves,
+  // steps are the distance to the nearest paper reached by the ball.
   cv::Mat thickness;
 };
 
@@ -45,6 +49,17 @@ struct Skeleton {
 // empty skeleton, not an error. Errors only for bad options or input type.
 StatusOr<Skeleton> ExtractSkeleton(const cv::Mat& gray,
                                    const SkeletonOptions& options);
+
+namespace internal {
+
+// Zhang-Suen thinning of `mask` (CV_8UC1, non-zero = foreground), 255 on the
+// result. Same rule and result as cv::ximgproc::thinning(THINNING_ZHANGSUEN)
+// except that the outside of the image counts as background (ximgproc never
+// thins the border rows and columns); it visits only the contour, so it
+// costs in proportion to the ink, not the page. Exposed for tests.
+cv::Mat ZhangSuenThinning(const cv::Mat& mask);
+
+}  // namespace internal
 
 }  // namespace parsimony::models::sketch
 

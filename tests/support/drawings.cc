@@ -2,12 +2,74 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <unordered_map>
 
 #include <opencv2/imgproc.hpp>
 
 #include "engine/rng.h"
 
 namespace parsimony::testing {
+namespace {
+
+struct Sample {
+  Vec2 p;
+  Vec2 tangent;
+  int curve;
+  double t;
+};
+
+std::vector<Sample> SampleCurve(const Bezier& c, int id, double step) {
+  std::vector<Sample> out;
+  const int n = std::max(2, static_cast<int>(c.Length() / step));
+  for (int i = 0; i <= n; ++i) {
+    const double t = static_cast<double>(i) / n;
+    out.push_back({c.Eval(t), c.Derivative(t).normalized(), id, t});
+  }
+  return out;
+}
+
+// A uniform grid over sample points for nearest-neighbour queries.
+class Grid {
+ public:
+  explicit Grid(double cell) : cell_(cell) {}
+  void Add(const Sample& s) { cells_[Key(s.p)].push_back(s); }
+  // Nearest sample within `radius`, optionally skipping a curve.
+  const Sample* Nearest(const Vec2& p, double radius, int skip_curve, double* dist) const {
+    const Sample* best = nullptr;
+    double best_d = radius;
+    const int r = static_cast<int>(std::ceil(radius / cell_));
+    const long cx = static_cast<long>(std::floor(p.x() / cell_));
+    const long cy = static_cast<long>(std::floor(p.y() / cell_));
+    for (long dy = -r; dy <= r; ++dy) {
+      for (long dx = -r; dx <= r; ++dx) {
+        auto it = cells_.find(Pack(cx + dx, cy + dy));
+        if (it == cells_.end()) continue;
+        for (const Sample& s : it->second) {
+          if (s.curve == skip_curve) continue;
+          const double d = (s.p - p).norm();
+          if (d < best_d) {
+            best_d = d;
+            best = &s;
+          }
+        }
+      }
+    }
+    *dist = best_d;
+    return best;
+  }
+
+ private:
+  static long long Pack(long x, long y) { return (static_cast<long long>(x) << 32) ^ (y & 0xffffffff); }
+  long long Key(const Vec2& p) const {
+    return Pack(static_cast<long>(std::floor(p.x() / cell_)),
+                static_cast<long>(std::floor(p.y() / cell_)));
+  }
+  double cell_;
+  std::unordered_map<long long, std::vector<Sample>> cells_;
+};
+
+}  // namespace
 
 void DrawCurve(const Bezier& curve, double thickness, const cv::Scalar& color,
                cv::Mat* image) {
@@ -34,32 +96,75 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
     return Vec2(rng.Uniform(o.margin, o.width - o.margin),
                 rng.Uniform(o.margin, o.height - o.margin));
   };
-  auto clamp = [&](Vec2 p) {
-    p.x() = std::clamp(p.x(), o.margin, o.width - o.margin);
-    p.y() = std::clamp(p.y(), o.margin, o.height - o.margin);
-    return p;
+  auto inside = [&](const Vec2& p) {
+    return p.x() >= o.margin && p.y() >= o.margin && p.x() <= o.width - o.margin &&
+           p.y() <= o.height - o.margin;
   };
+  const double sep = o.separation_px + o.thickness;
+  Grid grid(std::max(4.0, sep));
   const double diag = std::hypot(o.width, o.height);
-  for (int c = 0; c < o.num_curves; ++c) {
+  int attempts = 0;
+  while (static_cast<int>(d.curves.size()) < o.num_curves && attempts < 4000) {
+    ++attempts;
     Vec2 a = random_point();
+    int host = -1;
     if (!d.curves.empty() && rng.Uniform() < o.t_junction_fraction) {
-      const Bezier& host = d.curves[rng.UniformInt(uint64_t(d.curves.size()))];
-      a = host.Eval(rng.Uniform(0.3, 0.7));
+      host = static_cast<int>(rng.UniformInt(uint64_t(d.curves.size())));
+      a = d.curves[host].Eval(rng.Uniform(0.25, 0.75));
     }
-    // A long, gently bent curve: end 0.25-0.5 diagonals away, inner control
-    // points off the chord by at most a third of its length.
+    // A long, gently bent curve: end 0.2-0.45 diagonals away, inner control
+    // points off the chord by at most a quarter of its length.
     const double angle = rng.Uniform(0, 2 * M_PI);
-    const double len = rng.Uniform(0.25, 0.5) * diag;
-    const Vec2 b = clamp(a + len * Vec2(std::cos(angle), std::sin(angle)));
+    const double len = rng.Uniform(0.2, 0.45) * diag;
+    const Vec2 b = a + len * Vec2(std::cos(angle), std::sin(angle));
+    if (!inside(b)) continue;
     const Vec2 chord = b - a;
     const Vec2 normal(-chord.y(), chord.x());
-    const Vec2 c1 = clamp(a + chord / 3 + rng.Uniform(-0.33, 0.33) * normal);
-    const Vec2 c2 = clamp(a + 2 * chord / 3 + rng.Uniform(-0.33, 0.33) * normal);
-    if (chord.norm() < 20) {
-      --c;
-      continue;
+    const Vec2 c1 = a + chord / 3 + rng.Uniform(-0.25, 0.25) * normal;
+    const Vec2 c2 = a + 2 * chord / 3 + rng.Uniform(-0.25, 0.25) * normal;
+    if (!inside(c1) || !inside(c2)) continue;
+    const Bezier candidate({a, c1, c2, b});
+    const int id = static_cast<int>(d.curves.size());
+    std::vector<Sample> samples = SampleCurve(candidate, id, 1.0);
+    std::vector<Junction> found;
+    bool ok = true;
+    if (o.separation_px > 0) {
+      // Near another curve: only as a clean crossing, or at the T start.
+      for (size_t i = 0; i < samples.size() && ok; ++i) {
+        double dist;
+        const Sample* s = grid.Nearest(samples[i].p, sep, -1, &dist);
+        if (!s) continue;
+        const double arc_from_start = samples[i].t * candidate.Length();
+        const double cos_angle = std::fabs(samples[i].tangent.dot(s->tangent));
+        if (host >= 0 && s->curve == host && arc_from_start < 3 * sep) {
+          if (cos_angle > std::cos(50 * M_PI / 180)) ok = false;
+          continue;
+        }
+        const bool end_zone = samples[i].t * candidate.Length() < 2 * sep ||
+                              (1 - samples[i].t) * candidate.Length() < 2 * sep;
+        if (end_zone || cos_angle > std::cos(40 * M_PI / 180)) ok = false;
+      }
+      // Crossings: where the candidate passes within 1 px of another curve.
+      for (size_t i = 0; i < samples.size() && ok; ++i) {
+        double dist;
+        const Sample* s = grid.Nearest(samples[i].p, 1.0, -1, &dist);
+        if (!s || (host >= 0 && s->curve == host && samples[i].t * candidate.Length() < 3 * sep)) {
+          continue;
+        }
+        bool known = false;
+        for (const auto& j : found) known = known || (j.position - samples[i].p).norm() < 2 * sep;
+        if (!known) found.push_back({0.5 * (samples[i].p + s->p), 'X'});
+      }
+      // Junctions stay apart, so that each is unambiguous.
+      if (host >= 0) found.push_back({a, 'T'});
+      for (const auto& j : found) {
+        for (const auto& k : d.junctions) ok = ok && (j.position - k.position).norm() > 3 * sep;
+      }
     }
-    d.curves.push_back(Bezier({a, c1, c2, b}));
+    if (!ok) continue;
+    for (const auto& s : samples) grid.Add(s);
+    d.curves.push_back(candidate);
+    d.junctions.insert(d.junctions.end(), found.begin(), found.end());
   }
   for (const Bezier& curve : d.curves) {
     for (int s = 0; s < o.strokes_per_curve; ++s) {
@@ -73,6 +178,59 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
     }
   }
   return d;
+}
+
+NetworkDistance CompareNetworks(const std::vector<Bezier>& truth,
+                                const std::vector<Bezier>& result) {
+  NetworkDistance out;
+  auto one_way = [](const std::vector<Bezier>& from, const std::vector<Bezier>& to,
+                    double* max_d) {
+    Grid grid(4.0);
+    for (size_t i = 0; i < to.size(); ++i) {
+      for (const auto& s : SampleCurve(to[i], static_cast<int>(i), 0.25)) grid.Add(s);
+    }
+    double sum = 0;
+    long n = 0;
+    for (size_t i = 0; i < from.size(); ++i) {
+      for (const auto& s : SampleCurve(from[i], static_cast<int>(i), 0.25)) {
+        double dist = 0;
+        double radius = 8;
+        while (!grid.Nearest(s.p, radius, -1, &dist) && radius < 1e4) radius *= 4;
+        if (radius >= 1e4) dist = 1e4;
+        sum += dist;
+        *max_d = std::max(*max_d, dist);
+        ++n;
+      }
+    }
+    return n ? sum / n : 0.0;
+  };
+  if (truth.empty() || result.empty()) {
+    out.mean_px = out.max_px = std::numeric_limits<double>::infinity();
+    return out;
+  }
+  out.truth_to_result_px = one_way(truth, result, &out.max_px);
+  out.result_to_truth_px = one_way(result, truth, &out.max_px);
+  out.mean_px = 0.5 * (out.truth_to_result_px + out.result_to_truth_px);
+  return out;
+}
+
+double JunctionRecall(const std::vector<Junction>& junctions,
+                      const std::vector<Bezier>& result, double tolerance_px) {
+  if (junctions.empty()) return 1.0;
+  int hit = 0;
+  for (const auto& j : junctions) {
+    int near = 0;
+    for (const Bezier& c : result) {
+      for (const auto& s : SampleCurve(c, 0, 0.25)) {
+        if ((s.p - j.position).norm() <= tolerance_px) {
+          ++near;
+          break;
+        }
+      }
+    }
+    hit += near >= 2;
+  }
+  return static_cast<double>(hit) / junctions.size();
 }
 
 }  // namespace parsimony::testing

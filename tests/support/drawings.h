@@ -26,12 +26,22 @@ struct DrawingOptions {
   double stroke_jitter = 1.5;
   // Distance of curve ends from the image border, pixels.
   double margin = 24;
+  // Curves closer than this (px, plus the thickness) must cross at a clear
+  // angle; free ends stay this far from other curves. 0 disables the
+  // rejection sampling (any placement).
+  double separation_px = 14;
   uint64_t seed = 1;
+};
+
+struct Junction {
+  Vec2 position;
+  char type = 'X';  // 'X' crossing, 'T' a curve starting on another
 };
 
 struct Drawing {
   cv::Mat image;                 // CV_8UC1, white paper, black ink
   std::vector<Bezier> curves;    // the true centerlines
+  std::vector<Junction> junctions;
 };
 
 Drawing GenerateDrawing(const DrawingOptions& options);
@@ -40,6 +50,21 @@ Drawing GenerateDrawing(const DrawingOptions& options);
 // `thickness` pixels in `color`.
 void DrawCurve(const Bezier& curve, double thickness, const cv::Scalar& color,
                cv::Mat* image);
+
+// Distances between two curve networks, by dense sampling (0.25 px).
+struct NetworkDistance {
+  double truth_to_result_px = 0;  // mean over truth samples of the distance to the result
+  double result_to_truth_px = 0;  // and back
+  double mean_px = 0;             // average of the two
+  double max_px = 0;              // Hausdorff
+};
+NetworkDistance CompareNetworks(const std::vector<Bezier>& truth,
+                                const std::vector<Bezier>& result);
+
+// Fraction of `junctions` that have at least two distinct result curves
+// passing within `tolerance_px`.
+double JunctionRecall(const std::vector<Junction>& junctions,
+                      const std::vector<Bezier>& result, double tolerance_px);
 
 }  // namespace parsimony::testing
 

@@ -1,0 +1,419 @@
+// ---------------------------------------------------------------------------
+// Finalization (thesis 4.2.3): curve connectivity and tangent continuity.
+// ---------------------------------------------------------------------------
+#include "models/sketch/finalize.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include <ceres/ceres.h>
+#include <Eigen/Sparse>
+#include <glog/logging.h>
+
+#include "models/sketch/fit.h"
+
+namespace parsimony::models::sketch {
+namespace {
+
+struct Work {
+  std::vector<Vec2> pts;
+  std::vector<double> w;
+  std::vector<double> t;
+  int degree = 3;
+  int start_node = -1, end_node = -1;
+  bool frozen = false;
+  bool dropped = false;
+  Bezier curve;
+  std::vector<int> segments;
+};
+
+void Gather(const TopoGraph& graph, const HyperEdge& h, double max_thickness, Work* w) {
+  for (size_t i = 0; i < h.edges.size(); ++i) {
+    const auto& e = graph.edges[h.edges[i].edge];
+    const int n = static_cast<int>(e.pixels.points.size());
+    for (int j = 0; j < n; ++j) {
+      const int idx = h.edges[i].reversed ? n - 1 - j : j;
+      if (i > 0 && j == 0) continue;  // the shared node pixel
+      w->pts.push_back(e.pixels.points[idx]);
+      w->w.push_back(PixelWeight(e.pixels.thickness[idx], max_thickness));
+    }
+    w->segments.push_back(h.edges[i].edge);
+  }
+  const OrientedEdge& f = h.edges.front();
+  const OrientedEdge& b = h.edges.back();
+  w->start_node = f.reversed ? graph.edges[f.edge].to : graph.edges[f.edge].from;
+  w->end_node = b.reversed ? graph.edges[b.edge].from : graph.edges[b.edge].to;
+}
+
+void Refit(Work* w, int iterations, const Vec2* fix_start, const Vec2* fix_end) {
+  if (w->t.empty()) w->t = ChordLengthParameters(w->pts);
+  w->curve = FitPoints(w->pts, w->w, w->t, w->degree, fix_start, fix_end, nullptr);
+  for (int i = 0; i < iterations; ++i) {
+    Reparametrize(w->curve, w->pts, &w->t);
+    w->curve = FitPoints(w->pts, w->w, w->t, w->degree, fix_start, fix_end, nullptr);
+  }
+}
+
+// Bernstein basis values of degree d at u.
+void Basis(int d, double u, double* b) {
+  const double v = 1 - u;
+  switch (d) {
+    case 1: b[0] = v; b[1] = u; break;
+    case 2: b[0] = v * v; b[1] = 2 * u * v; b[2] = u * u; break;
+    default: b[0] = v * v * v; b[1] = 3 * u * v * v; b[2] = 3 * u * u * v; b[3] = u * u * u;
+  }
+}
+
+// One joint least-squares solve with the end control points of hyperedges
+// meeting at a node shared (constraint 1 of 4.2.3), parameters fixed.
+void SolveShared(std::vector<Work>* works) {
+  std::map<int, int> ends_at;  // node -> number of ends of live curves
+  for (const Work& w : *works) {
+    if (w.dropped) continue;
+    ++ends_at[w.start_node];
+    ++ends_at[w.end_node];
+  }
+  std::map<int, int> node_var;
+  int num_vars = 0;
+  for (const auto& [v, n] : ends_at) {
+    if (n >= 2) node_var[v] = num_vars++;
+  }
+  std::vector<std::vector<int>> var_of(works->size());
+  for (size_t h = 0; h < works->size(); ++h) {
+    const Work& w = (*works)[h];
+    if (w.dropped) continue;
+    for (int k = 0; k <= w.degree; ++k) {
+      if (k == 0 && node_var.count(w.start_node)) {
+        var_of[h].push_back(node_var[w.start_node]);
+      } else if (k == w.degree && node_var.count(w.end_node)) {
+        var_of[h].push_back(node_var[w.end_node]);
+      } else {
+        var_of[h].push_back(num_vars++);
+      }
+    }
+  }
+  if (num_vars == 0) return;
+  std::vector<Eigen::Triplet<double>> triplets;
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(num_vars, 2);
+  std::vector<Vec2> current(num_vars, Vec2::Zero());
+  std::vector<int> current_count(num_vars, 0);
+  constexpr double kPin = 1e6;  // frozen curves do not move
+  for (size_t h = 0; h < works->size(); ++h) {
+    const Work& w = (*works)[h];
+    if (w.dropped) continue;
+    const int d = w.degree;
+    const auto& cp = w.curve.control_points();
+    for (int k = 0; k <= d; ++k) {
+      current[var_of[h][k]] += cp[k];
+      ++current_count[var_of[h][k]];
+    }
+    if (w.frozen) {
+      for (int k = 0; k <= d; ++k) {
+        triplets.emplace_back(var_of[h][k], var_of[h][k], kPin);
+        rhs.row(var_of[h][k]) += kPin * cp[k].transpose();
+      }
+      continue;
+    }
+    double g[4][4] = {};
+    Vec2 r[4] = {Vec2::Zero(), Vec2::Zero(), Vec2::Zero(), Vec2::Zero()};
+    double b[4];
+    for (size_t i = 0; i < w.pts.size(); ++i) {
+      Basis(d, w.t[i], b);
+      for (int k = 0; k <= d; ++k) {
+        r[k] += (w.w[i] * b[k]) * w.pts[i];
+        for (int l = 0; l <= d; ++l) g[k][l] += w.w[i] * b[k] * b[l];
+      }
+    }
+    for (int k = 0; k <= d; ++k) {
+      rhs.row(var_of[h][k]) += r[k].transpose();
+      for (int l = 0; l <= d; ++l) triplets.emplace_back(var_of[h][k], var_of[h][l], g[k][l]);
+    }
+  }
+  // A small ridge toward the current control points keeps degenerate
+  // curves (a few pixels) determined.
+  for (int v = 0; v < num_vars; ++v) {
+    const double eps = 1e-6;
+    triplets.emplace_back(v, v, eps);
+    if (current_count[v] > 0) rhs.row(v) += eps * (current[v] / current_count[v]).transpose();
+  }
+  Eigen::SparseMatrix<double> n(num_vars, num_vars);
+  n.setFromTriplets(triplets.begin(), triplets.end());
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(n);
+  if (solver.info() != Eigen::Success) {
+    LOG(WARNING) << "joint end fitting failed; keeping independent fits";
+    return;
+  }
+  const Eigen::MatrixXd x = solver.solve(rhs);
+  for (size_t h = 0; h < works->size(); ++h) {
+    Work& w = (*works)[h];
+    if (w.dropped || w.frozen) continue;
+    std::vector<Vec2> cp;
+    for (int k = 0; k <= w.degree; ++k) cp.emplace_back(x(var_of[h][k], 0), x(var_of[h][k], 1));
+    w.curve = Bezier(cp);
+  }
+}
+
+double NearestParameter(const Bezier& c, const Vec2& p) {
+  double best_t = 0, best = 1e300;
+  for (int i = 0; i <= 200; ++i) {
+    const double t = i / 200.0;
+    const double d = (c.Eval(t) - p).squaredNorm();
+    if (d < best) {
+      best = d;
+      best_t = t;
+    }
+  }
+  return best_t;
+}
+
+// Constraint 2 of 4.2.3: ends at a node that another curve passes through
+// are placed on that curve, at the t minimizing their fitting error.
+void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
+  std::map<int, std::vector<std::pair<int, int>>> ends;  // node -> (curve, 0/1)
+  std::map<int, std::vector<int>> passing;               // node -> curves
+  for (size_t h = 0; h < works->size(); ++h) {
+    const Work& w = (*works)[h];
+    if (w.dropped) continue;
+    ends[w.start_node].push_back({static_cast<int>(h), 0});
+    ends[w.end_node].push_back({static_cast<int>(h), 1});
+  }
+  for (size_t h = 0; h < works->size(); ++h) {
+    const Work& w = (*works)[h];
+    if (w.dropped) continue;
+    // Interior nodes: where consecutive segments meet.
+    for (size_t i = 1; i < w.segments.size(); ++i) {
+      const auto& prev = graph.edges[w.segments[i - 1]];
+      const auto& next = graph.edges[w.segments[i]];
+      int shared = -1;
+      for (int a : {prev.from, prev.to}) {
+        for (int b : {next.from, next.to}) {
+          if (a == b) shared = a;
+        }
+      }
+      if (shared >= 0) passing[shared].push_back(static_cast<int>(h));
+    }
+  }
+  for (const auto& [v, list] : ends) {
+    auto it = passing.find(v);
+    if (it == passing.end()) continue;
+    std::vector<std::pair<int, int>> movable;
+    for (const auto& e : list) {
+      if (!(*works)[e.first].frozen && e.first != it->second.front()) movable.push_back(e);
+    }
+    if (movable.empty()) continue;
+    const Bezier host = (*works)[it->second.front()].curve;
+    const double t0 = NearestParameter(host, graph.nodes[v].position);
+    // Each candidate point pins the moving ends; the other end of each
+    // moving curve stays where the joint solve put it.
+    auto cost = [&](double t, bool commit) {
+      const Vec2 p = host.Eval(t);
+      double total = 0;
+      for (const auto& [h, which] : movable) {
+        Work& w = (*works)[h];
+        const Vec2 other = which == 0 ? w.curve.back() : w.curve.front();
+        const Vec2* fs = which == 0 ? &p : &other;
+        const Vec2* fe = which == 0 ? &other : &p;
+        double sse = 0;
+        const Bezier c = FitPoints(w.pts, w.w, w.t, w.degree, fs, fe, &sse);
+        total += sse;
+        if (commit) w.curve = c;
+      }
+      return total;
+    };
+    double lo = std::max(0.0, t0 - 0.15), hi = std::min(1.0, t0 + 0.15);
+    const double phi = 0.5 * (std::sqrt(5.0) - 1);
+    double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
+    double fa = cost(a, false), fb = cost(b, false);
+    for (int iter = 0; iter < 30; ++iter) {
+      if (fa < fb) {
+        hi = b; b = a; fb = fa; a = hi - phi * (hi - lo); fa = cost(a, false);
+      } else {
+        lo = a; a = b; fa = fb; b = lo + phi * (hi - lo); fb = cost(b, false);
+      }
+    }
+    cost(0.5 * (lo + hi), true);
+  }
+}
+
+// Residual of one pixel against a cubic whose control points are blocks.
+struct PixelResidual {
+  PixelResidual(const Vec2& p, double w, double t, int degree)
+      : p_(p), sw_(std::sqrt(w)), t_(t), d_(degree) {}
+  template <typename T>
+  bool operator()(const T* c0, const T* c1, const T* c2, const T* c3, T* r) const {
+    double b[4];
+    Basis(d_, t_, b);
+    const T* c[4] = {c0, c1, c2, c3};
+    T x = T(0), y = T(0);
+    for (int k = 0; k <= d_; ++k) {
+      x += b[k] * c[k][0];
+      y += b[k] * c[k][1];
+    }
+    r[0] = sw_ * (x - p_.x());
+    r[1] = sw_ * (y - p_.y());
+    return true;
+  }
+  Vec2 p_;
+  double sw_, t_;
+  int d_;
+};
+
+// sin of the angle between the incoming tangent (a - s) and outgoing (s - b):
+// zero when a, s and b are collinear with s between them.
+struct CollinearResidual {
+  explicit CollinearResidual(double weight) : weight_(weight) {}
+  template <typename T>
+  bool operator()(const T* a, const T* s, const T* b, T* r) const {
+    const T ux = s[0] - a[0], uy = s[1] - a[1];
+    const T vx = b[0] - s[0], vy = b[1] - s[1];
+    const T nu = ceres::sqrt(ux * ux + uy * uy + T(1e-12));
+    const T nv = ceres::sqrt(vx * vx + vy * vy + T(1e-12));
+    r[0] = weight_ * (ux * vy - uy * vx) / (nu * nv);
+    return true;
+  }
+  double weight_;
+};
+
+void AlignTangents(std::vector<Work>* works, double max_angle_deg) {
+  std::map<int, std::vector<std::pair<int, int>>> ends;
+  for (size_t h = 0; h < works->size(); ++h) {
+    const Work& w = (*works)[h];
+    if (w.dropped) continue;
+    ends[w.start_node].push_back({static_cast<int>(h), 0});
+    ends[w.end_node].push_back({static_cast<int>(h), 1});
+  }
+  const double cos_limit = std::cos(max_angle_deg * M_PI / 180);
+  for (const auto& [v, list] : ends) {
+    if (list.size() != 2) continue;
+    const auto [h1, e1] = list[0];
+    const auto [h2, e2] = list[1];
+    if (h1 == h2) continue;
+    Work& w1 = (*works)[h1];
+    Work& w2 = (*works)[h2];
+    if (w1.frozen || w2.frozen || w1.degree < 2 || w2.degree < 2) continue;
+    auto inner = [](const Work& w, int end) {
+      const auto& c = w.curve.control_points();
+      return end == 0 ? c[1] : c[c.size() - 2];
+    };
+    const Vec2 s = e1 == 0 ? w1.curve.front() : w1.curve.back();
+    const Vec2 u = (s - inner(w1, e1)).normalized();
+    const Vec2 t = (inner(w2, e2) - s).normalized();
+    if (u.dot(t) < cos_limit) continue;  // a real corner
+    // Control points as blocks; the far ends stay fixed (connectivity
+    // elsewhere), the shared point and inner points move.
+    std::vector<std::array<double, 2>> c1, c2;
+    const Bezier cubic1 = w1.curve.ToCubic(), cubic2 = w2.curve.ToCubic();
+    for (const auto& p : cubic1.control_points()) c1.push_back({p.x(), p.y()});
+    for (const auto& p : cubic2.control_points()) c2.push_back({p.x(), p.y()});
+    const int s1 = e1 == 0 ? 0 : 3, s2 = e2 == 0 ? 0 : 3;
+    c2[s2] = c1[s1];  // one shared block
+    ceres::Problem problem;
+    auto add = [&](const Work& w, std::vector<std::array<double, 2>>& c, double* shared, int si) {
+      double* blocks[4];
+      for (int k = 0; k < 4; ++k) blocks[k] = k == si ? shared : c[k].data();
+      for (size_t i = 0; i < w.pts.size(); ++i) {
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<PixelResidual, 2, 2, 2, 2, 2>(
+                new PixelResidual(w.pts[i], w.w[i], w.t[i], 3)),
+            nullptr, blocks[0], blocks[1], blocks[2], blocks[3]);
+      }
+      problem.SetParameterBlockConstant(c[3 - si].data());
+    };
+    double* shared = c1[s1].data();
+    add(w1, c1, shared, s1);
+    add(w2, c2, shared, s2);
+    double weight = 0;
+    for (double x : w1.w) weight += x;
+    for (double x : w2.w) weight += x;
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<CollinearResidual, 1, 2, 2, 2>(
+            new CollinearResidual(10 * std::sqrt(weight))),
+        nullptr, c1[s1 == 0 ? 1 : 2].data(), shared, c2[s2 == 0 ? 1 : 2].data());
+    ceres::Solver::Options options;
+    options.max_num_iterations = 30;
+    options.num_threads = 1;
+    options.logging_type = ceres::SILENT;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    if (!summary.IsSolutionUsable()) continue;
+    auto to_curve = [](const std::vector<std::array<double, 2>>& c, const double* sh, int si) {
+      std::vector<Vec2> pts;
+      for (int k = 0; k < 4; ++k) pts.emplace_back(k == si ? sh[0] : c[k][0], k == si ? sh[1] : c[k][1]);
+      return Bezier(pts);
+    };
+    w1.curve = to_curve(c1, shared, s1);
+    w2.curve = to_curve(c2, shared, s2);
+    w1.degree = w2.degree = 3;
+  }
+}
+
+}  // namespace
+
+Status FinalizeOptions::Check() const {
+  std::ostringstream err;
+  if (reparametrize_iterations < 0) {
+    err << "FinalizeOptions.reparametrize_iterations = " << reparametrize_iterations
+        << " must be >= 0";
+  } else if (!(tangent_angle_deg > 0 && tangent_angle_deg < 90)) {
+    err << "FinalizeOptions.tangent_angle_deg = " << tangent_angle_deg << " must be in (0, 90)";
+  } else if (!(min_curve_length_px >= 0)) {
+    err << "FinalizeOptions.min_curve_length_px = " << min_curve_length_px << " must be >= 0";
+  } else {
+    return Status::Ok();
+  }
+  return InvalidArgument(err.str());
+}
+
+std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
+                                       const std::vector<HyperEdge>& hyperedges,
+                                       const std::vector<bool>& frozen_edge,
+                                       const std::vector<Bezier>& initial_curves,
+                                       double max_thickness_px,
+                                       const FinalizeOptions& options) {
+  std::vector<Work> works(hyperedges.size());
+  for (size_t h = 0; h < hyperedges.size(); ++h) {
+    Work& w = works[h];
+    Gather(graph, hyperedges[h], max_thickness_px, &w);
+    w.degree = hyperedges[h].degree;
+    for (int e : w.segments) w.frozen = w.frozen || frozen_edge[e];
+    if (w.frozen && w.segments.size() == 1) {
+      // A frozen segment keeps its initial curve, oriented like the hyperedge.
+      Bezier c = initial_curves[w.segments[0]];
+      if (hyperedges[h].edges[0].reversed) {
+        std::vector<Vec2> p = c.control_points();
+        std::reverse(p.begin(), p.end());
+        c = Bezier(p);
+      }
+      w.curve = c;
+      w.degree = c.degree();
+      w.t = ChordLengthParameters(w.pts);
+      continue;
+    }
+    Refit(&w, options.reparametrize_iterations, nullptr, nullptr);
+  }
+  if (options.connect_ends) {
+    for (int pass = 0; pass < 2; ++pass) {
+      SolveShared(&works);
+      for (Work& w : works) {
+        if (!w.frozen) Reparametrize(w.curve, w.pts, &w.t);
+      }
+    }
+    SolveShared(&works);
+  }
+  if (options.attach_t_junctions) AttachTJunctions(graph, &works);
+  if (options.tangent_continuity) AlignTangents(&works, options.tangent_angle_deg);
+
+  std::vector<FinalCurve> out;
+  for (const Work& w : works) {
+    if (!w.frozen && w.curve.Length() < options.min_curve_length_px) continue;
+    FinalCurve& f = out.emplace_back();
+    f.curve = w.curve;
+    f.segments = w.segments;
+    f.frozen = w.frozen;
+  }
+  return out;
+}
+
+}  // namespace parsimony::models::sketch

@@ -1,0 +1,185 @@
+// `parsimony sketch`: a line drawing to a compact network of Bézier curves
+// (models/sketch, thesis chapter 4).
+#include "scheduler/sketch_command.h"
+
+#include <algorithm>
+#include <map>
+
+#include "io/constraints.h"
+#include "io/image.h"
+#include "io/svg.h"
+#include "models/sketch/sketch.h"
+#include "scheduler/parallel.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace sk = models::sketch;
+
+io::SvgDocument CurvesToSvg(int width, int height, const std::vector<Bezier>& curves,
+                            const std::string& id_prefix, double stroke_width) {
+  io::SvgDocument doc;
+  doc.width_px = width;
+  doc.height_px = height;
+  for (size_t i = 0; i < curves.size(); ++i) {
+    io::SvgPath path;
+    path.id = id_prefix + std::to_string(i);
+    path.curves.push_back(BezierPath{{curves[i]}, false});
+    io::SvgStroke stroke;
+    stroke.width_px = stroke_width;
+    stroke.cap = io::SvgLineCap::kRound;
+    stroke.join = io::SvgLineJoin::kRound;
+    path.stroke = stroke;
+    doc.elements.push_back(path);
+  }
+  return doc;
+}
+
+class SketchCommand final : public Command {
+ public:
+  void RegisterFlags(FlagParser& flags) override {
+    flags.AddDouble("lambda", &options_.energy.lambda,
+                    "simplicity against fidelity, in [0, 1] (higher: fewer curves)");
+    flags.AddDouble("mu", &options_.energy.mu, "cost per Bézier degree (higher: straighter)");
+    flags.AddInt("threshold", &options_.skeleton.threshold,
+                 "ink is darker than this gray level; -1: Otsu");
+    flags.AddInt("ball-radius", &options_.skeleton.ball_radius_px,
+                 "trapped-ball radius in px: gaps narrower than ~2x this are closed");
+    flags.AddBool("no-open-curves", &no_open_curves_,
+                  "drawing of closed regions: do not look for open curves");
+    flags.AddInt("chains", &chains_,
+                 "parallel tempering replicas; -1: one per thread");
+    flags.AddBool("tangent-continuity", &options_.finalize.tangent_continuity,
+                  "align the tangents of almost collinear successive curves");
+    flags.AddDouble("stroke-width", &stroke_width_,
+                    "stroke width of the output curves in px; -1: median line thickness");
+    flags.AddDouble("split-error", &options_.split.max_rms_px,
+                    "initial segments are split until their RMS fitting error is below this (px)");
+    flags.AddInt("max-proposals", &options_.max_proposals,
+                 "stop the exploration after this many proposals; -1: cool to the end");
+    flags.AddDouble("max-seconds", &options_.max_seconds,
+                    "stop the exploration after this many seconds; -1: none");
+    flags.AddString("dump-initial", &dump_initial_,
+                    "write the initial segments, with their ids, to this SVG");
+    flags.AddString("constraints", &constraints_path_,
+                    "JSON file of merge / split / freeze constraints on segment ids");
+  }
+
+  Status CheckOptions() const override {
+    sk::SketchOptions o = options_;
+    o.skeleton.open_curves = !no_open_curves_;
+    PARSIMONY_RETURN_IF_ERROR(o.Check());
+    if (chains_ != -1 && chains_ < 1) {
+      return InvalidArgument("option --chains = " + std::to_string(chains_) +
+                             " must be -1 (one per thread) or >= 1");
+    }
+    if (stroke_width_ != -1 && !(stroke_width_ > 0)) {
+      return InvalidArgument("option --stroke-width must be -1 (median thickness) or > 0");
+    }
+    return Status::Ok();
+  }
+
+  StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
+    sk::SketchConstraints constraints;
+    if (!constraints_path_.empty()) {
+      StatusOr<io::CurveConstraints> c = io::ReadCurveConstraints(constraints_path_);
+      if (!c.ok()) return c.status();
+      constraints.merge = c->merge;
+      constraints.split = c->split;
+      constraints.freeze = c->freeze;
+    }
+    io::ImageLoadOptions load = ctx.load;
+    load.color = io::ImageLoadOptions::Color::kGray;
+    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, load);
+    if (!image.ok()) return image.status();
+
+    sk::SketchOptions options = options_;
+    options.skeleton.open_curves = !no_open_curves_;
+    options.num_chains = chains_ == -1 ? ctx.num_threads : chains_;
+    options.seed = ctx.seed;
+    options.image_id = ctx.image_id;
+    OpenMpExecutor executor(ctx.num_threads);
+    auto callback = [&](const TemperingProgress& p) {
+      ctx.progress->Update("sketch: exploring " + ctx.input, p.proposals, p.best_energy);
+      return true;
+    };
+    ctx.progress->Update("sketch: skeleton " + ctx.input);
+    StatusOr<sk::SketchResult> result =
+        sk::VectorizeSketch(image->pixels, options, constraints, executor, callback);
+    if (!result.ok()) return result.status();
+
+    const double width = stroke_width_ > 0 ? stroke_width_ : result->median_thickness_px;
+    if (!dump_initial_.empty()) {
+      PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(
+          dump_initial_, CurvesToSvg(result->width, result->height, result->initial_segments,
+                                     "seg-", std::max(1.0, width / 2))));
+    }
+    std::vector<Bezier> curves;
+    std::map<int, int> degrees;
+    int control_points = 0;
+    for (const auto& c : result->curves) {
+      curves.push_back(c.curve);
+      ++degrees[c.curve.degree()];
+      control_points += c.curve.degree() + 1;
+    }
+    if (!ctx.output.empty()) {
+      PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(
+          ctx.output, CurvesToSvg(result->width, result->height, curves, "curve-", width)));
+    }
+    nlohmann::json degree_counts = nlohmann::json::object();
+    for (const auto& [d, n] : degrees) degree_counts[std::to_string(d)] = n;
+    const RunSummary& s = result->summary;
+    nlohmann::json summary = {{"termination", TerminationName(s.termination)},
+                              {"message", s.message},
+                              {"brief", s.BriefReport()},
+                              {"initial_energy", s.initial_energy},
+                              {"best_energy", s.best_energy},
+                              {"proposals", s.proposals},
+                              {"accepted", s.accepted},
+                              {"replica_acceptance", s.replica_acceptance},
+                              {"swap_acceptance", s.swap_acceptance},
+                              {"round_trips", s.round_trips},
+                              {"seconds", s.wall_seconds}};
+    std::string brief = ctx.input + ": " + std::to_string(curves.size()) + " curves (" +
+                        std::to_string(control_points) + " control points) from " +
+                        std::to_string(result->num_edges) + " initial segments";
+    for (const std::string& w : result->warnings) {
+      std::fprintf(stderr, "parsimony: warning: %s: %s\n", ctx.input.c_str(), w.c_str());
+    }
+    return nlohmann::json{
+        {"brief", brief},
+        {"curves", curves.size()},
+        {"degrees", degree_counts},
+        {"control_points", control_points},
+        {"initial_segments", result->num_edges},
+        {"nodes", result->num_nodes},
+        {"stroke_width_px", width},
+        {"median_thickness_px", result->median_thickness_px},
+        {"energy", {{"total", result->energy},
+                    {"fidelity", result->terms.fidelity},
+                    {"simplicity", result->terms.simplicity},
+                    {"lambda", options.energy.lambda},
+                    {"mu", options.energy.mu}}},
+        {"chains", options.num_chains},
+        {"run", summary},
+        {"warnings", result->warnings},
+        {"timings_s", {{"skeleton", result->skeleton_seconds},
+                       {"graph", result->graph_seconds},
+                       {"explore", result->explore_seconds},
+                       {"finalize", result->finalize_seconds}}}};
+  }
+
+ private:
+  sk::SketchOptions options_;
+  bool no_open_curves_ = false;
+  int chains_ = -1;
+  double stroke_width_ = -1;
+  std::string dump_initial_;
+  std::string constraints_path_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeSketchCommand() { return std::make_unique<SketchCommand>(); }
+
+}  // namespace parsimony::scheduler

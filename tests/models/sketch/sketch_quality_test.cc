@@ -1,0 +1,120 @@
+// The sketch model judged as users judge it (thesis Fig. 4.10-4.12): on
+// drawings generated with exact truth, the distance from the true curves to
+// the output curves and back, the curve count, and junction recall.
+#include <cmath>
+#include <cstdio>
+
+#include <gtest/gtest.h>
+
+#include "models/sketch/sketch.h"
+#include "tests/support/drawings.h"
+
+namespace parsimony::models::sketch {
+namespace {
+
+using parsimony::testing::CompareNetworks;
+using parsimony::testing::Drawing;
+using parsimony::testing::DrawingOptions;
+using parsimony::testing::GenerateDrawing;
+using parsimony::testing::JunctionRecall;
+
+struct Outcome {
+  size_t curves = 0;
+  double mean_px = 0;
+  double junction_recall = 0;
+  double shortest_px = 0;
+};
+
+Outcome RunSketch(const Drawing& d, const SketchOptions& options = SketchOptions()) {
+  SerialExecutor executor;
+  auto result = VectorizeSketch(d.image, options, SketchConstraints(), executor);
+  EXPECT_TRUE(result.ok()) << result.status().ToString();
+  Outcome o;
+  if (!result.ok()) return o;
+  std::vector<Bezier> curves;
+  o.shortest_px = 1e9;
+  for (const auto& c : result->curves) {
+    curves.push_back(c.curve);
+    o.shortest_px = std::min(o.shortest_px, c.curve.Length());
+  }
+  o.curves = curves.size();
+  o.mean_px = CompareNetworks(d.curves, curves).mean_px;
+  o.junction_recall = JunctionRecall(d.junctions, curves, 2.0);
+  return o;
+}
+
+DrawingOptions Base(uint64_t seed) {
+  DrawingOptions o;
+  o.width = o.height = 512;
+  o.num_curves = 10;
+  o.seed = seed;
+  return o;
+}
+
+class ThicknessTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(ThicknessTest, AccurateAtEveryThickness) {
+  DrawingOptions o = Base(40);
+  o.thickness = GetParam();
+  const Drawing d = GenerateDrawing(o);
+  const Outcome out = RunSketch(d);
+  std::printf("thickness %d px: %zu curves (truth %zu), mean distance %.3f px, "
+              "junction recall %.2f\n",
+              GetParam(), out.curves, d.curves.size(), out.mean_px, out.junction_recall);
+  EXPECT_LE(out.mean_px, 0.6);
+  EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(d.curves.size()),
+              0.2 * d.curves.size());
+}
+
+INSTANTIATE_TEST_SUITE_P(Fig412, ThicknessTest, ::testing::Values(1, 2, 4, 8, 12, 16, 24));
+
+TEST(SketchQualityTest, SketchyStrokes) {
+  DrawingOptions o = Base(41);
+  o.strokes_per_curve = 3;
+  o.stroke_jitter = 1.2;
+  o.thickness = 1;
+  const Drawing d = GenerateDrawing(o);
+  const Outcome out = RunSketch(d);
+  std::printf("sketchy: %zu curves (truth %zu), mean distance %.3f px\n", out.curves,
+              d.curves.size(), out.mean_px);
+  EXPECT_LE(out.mean_px, 1.0);
+  EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(d.curves.size()),
+              0.3 * d.curves.size());
+}
+
+TEST(SketchQualityTest, LambdaTradesCurvesForAccuracy) {
+  DrawingOptions o = Base(42);
+  o.thickness = 3;
+  const Drawing d = GenerateDrawing(o);
+  std::vector<Outcome> outs;
+  for (double lambda : {0.1, 0.5, 0.9}) {
+    SketchOptions s;
+    s.energy.lambda = lambda;
+    outs.push_back(RunSketch(d, s));
+    std::printf("lambda %.1f: %zu curves, mean distance %.3f px\n", lambda, outs.back().curves,
+                outs.back().mean_px);
+  }
+  EXPECT_GT(outs[0].curves, outs[1].curves);
+  EXPECT_GT(outs[1].curves, outs[2].curves);
+  EXPECT_LT(outs[0].mean_px, outs[1].mean_px);
+  EXPECT_LT(outs[1].mean_px, outs[2].mean_px);
+}
+
+TEST(SketchQualityTest, JunctionsAreMetAndNoTinyCurves) {
+  int junctions = 0;
+  double recalled = 0;
+  for (uint64_t seed : {43, 44, 45}) {
+    DrawingOptions o = Base(seed);
+    o.thickness = 3;
+    const Drawing d = GenerateDrawing(o);
+    const Outcome out = RunSketch(d);
+    junctions += d.junctions.size();
+    recalled += out.junction_recall * d.junctions.size();
+    EXPECT_GE(out.shortest_px, 3.0);
+  }
+  std::printf("junction recall %.3f over %d junctions\n", recalled / junctions, junctions);
+  EXPECT_GE(recalled / junctions, 0.95);
+}
+
+}  // namespace
+}  // namespace parsimony::models::sketch

@@ -1,0 +1,153 @@
+#include "models/sketch/sketch.h"
+
+#include <algorithm>
+
+#include <gtest/gtest.h>
+
+#include "tests/support/drawings.h"
+
+namespace parsimony::models::sketch {
+namespace {
+
+using parsimony::testing::DrawingOptions;
+using parsimony::testing::GenerateDrawing;
+
+cv::Mat Drawing(uint64_t seed, double thickness = 3) {
+  DrawingOptions o;
+  o.width = o.height = 320;
+  o.num_curves = 6;
+  o.thickness = thickness;
+  o.seed = seed;
+  return GenerateDrawing(o).image;
+}
+
+StatusOr<SketchResult> Vectorize(const cv::Mat& image, const SketchConstraints& c = {},
+                                 SketchOptions o = SketchOptions()) {
+  SerialExecutor executor;
+  return VectorizeSketch(image, o, c, executor);
+}
+
+TEST(SketchTest, DefaultsAreValidAndBadOptionsNamed) {
+  EXPECT_TRUE(SketchOptions().Check().ok());
+  SketchOptions o;
+  o.energy.lambda = 1.5;
+  EXPECT_NE(o.Check().message().find("lambda"), std::string::npos);
+  o = SketchOptions();
+  o.num_chains = 0;
+  EXPECT_NE(o.Check().message().find("num_chains"), std::string::npos);
+}
+
+TEST(SketchTest, BlankPageGivesNoCurvesAndAWarning) {
+  const cv::Mat blank(100, 120, CV_8UC1, cv::Scalar(255));
+  auto r = Vectorize(blank);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_TRUE(r->curves.empty());
+  ASSERT_FALSE(r->warnings.empty());
+  EXPECT_NE(r->warnings[0].find("blank"), std::string::npos);
+}
+
+TEST(SketchTest, AllBlackPageDoesNotFail) {
+  const cv::Mat black(80, 90, CV_8UC1, cv::Scalar(0));
+  auto r = Vectorize(black);
+  EXPECT_TRUE(r.ok()) << r.status().ToString();
+}
+
+TEST(SketchTest, SplitConstraintSeparatesSegmentsMergedWithoutIt) {
+  const cv::Mat image = Drawing(7);
+  auto free_run = Vectorize(image);
+  ASSERT_TRUE(free_run.ok());
+  std::pair<int, int> merged{-1, -1};
+  for (const auto& c : free_run->curves) {
+    if (c.segments.size() >= 2) {
+      merged = {c.segments[0], c.segments[1]};
+      break;
+    }
+  }
+  ASSERT_GE(merged.first, 0) << "no curve merged two segments";
+  SketchConstraints constraints;
+  constraints.split = {merged};
+  auto split_run = Vectorize(image, constraints);
+  ASSERT_TRUE(split_run.ok()) << split_run.status().ToString();
+  for (const auto& c : split_run->curves) {
+    const bool has_a = std::count(c.segments.begin(), c.segments.end(), merged.first) > 0;
+    const bool has_b = std::count(c.segments.begin(), c.segments.end(), merged.second) > 0;
+    EXPECT_FALSE(has_a && has_b);
+  }
+}
+
+TEST(SketchTest, MergeConstraintJoinsSegmentsAndFrozenCurvesAreUnchanged) {
+  const cv::Mat image = Drawing(8);
+  auto free_run = Vectorize(image);
+  ASSERT_TRUE(free_run.ok());
+  ASSERT_GE(free_run->num_edges, 3);
+  SketchConstraints constraints;
+  const int frozen = 0;
+  constraints.freeze = {frozen};
+  auto run = Vectorize(image, constraints);
+  ASSERT_TRUE(run.ok()) << run.status().ToString();
+  int found = 0;
+  for (const auto& c : run->curves) {
+    if (std::count(c.segments.begin(), c.segments.end(), frozen) == 0) continue;
+    ++found;
+    ASSERT_EQ(c.segments.size(), 1u);
+    EXPECT_TRUE(c.frozen);
+    std::vector<Vec2> a = c.curve.control_points();
+    std::vector<Vec2> b = run->initial_segments[frozen].control_points();
+    if ((a.front() - b.front()).norm() > 1e-9) std::reverse(a.begin(), a.end());
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); ++i) EXPECT_LT((a[i] - b[i]).norm(), 1e-9);
+  }
+  EXPECT_EQ(found, 1);
+
+  // Merge two segments that touch the same node, and that the free run kept
+  // in different curves.
+  auto curve_of = [&](int seg) {
+    for (size_t i = 0; i < free_run->curves.size(); ++i) {
+      const auto& s = free_run->curves[i].segments;
+      if (std::count(s.begin(), s.end(), seg)) return static_cast<int>(i);
+    }
+    return -1;
+  };
+  std::pair<int, int> pair{-1, -1};
+  const auto& segs = free_run->initial_segments;
+  for (size_t a = 0; a < segs.size() && pair.first < 0; ++a) {
+    for (size_t b = a + 1; b < segs.size() && pair.first < 0; ++b) {
+      const auto [a0, a1] = free_run->segment_nodes[a];
+      const auto [b0, b1] = free_run->segment_nodes[b];
+      const bool adjacent = a0 == b0 || a0 == b1 || a1 == b0 || a1 == b1;
+      if (adjacent && curve_of(a) != curve_of(b)) pair = {int(a), int(b)};
+    }
+  }
+  ASSERT_GE(pair.first, 0) << "no adjacent segments in different curves";
+  SketchConstraints merge;
+  merge.merge = {pair};
+  auto merged = Vectorize(image, merge);
+  ASSERT_TRUE(merged.ok()) << merged.status().ToString();
+  bool together = false;
+  for (const auto& c : merged->curves) {
+    together = together || (std::count(c.segments.begin(), c.segments.end(), pair.first) &&
+                            std::count(c.segments.begin(), c.segments.end(), pair.second));
+  }
+  EXPECT_TRUE(together);
+}
+
+TEST(SketchTest, ConstraintOnUnknownSegmentIsAnError) {
+  SketchConstraints c;
+  c.freeze = {100000};
+  auto r = Vectorize(Drawing(9), c);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("--dump-initial"), std::string::npos);
+}
+
+TEST(SketchTest, SameSeedSameCurves) {
+  const cv::Mat image = Drawing(10);
+  auto a = Vectorize(image), b = Vectorize(image);
+  ASSERT_TRUE(a.ok() && b.ok());
+  ASSERT_EQ(a->curves.size(), b->curves.size());
+  for (size_t i = 0; i < a->curves.size(); ++i) {
+    EXPECT_EQ(a->curves[i].curve.control_points(), b->curves[i].curve.control_points());
+  }
+}
+
+}  // namespace
+}  // namespace parsimony::models::sketch
