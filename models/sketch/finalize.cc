@@ -32,12 +32,13 @@ struct Work {
 void Gather(const TopoGraph& graph, const HyperEdge& h, double max_thickness, Work* w) {
   for (size_t i = 0; i < h.edges.size(); ++i) {
     const auto& e = graph.edges[h.edges[i].edge];
+    const std::vector<double> trim = JunctionTrimWeights(graph, h.edges[i].edge);
     const int n = static_cast<int>(e.pixels.points.size());
     for (int j = 0; j < n; ++j) {
       const int idx = h.edges[i].reversed ? n - 1 - j : j;
       if (i > 0 && j == 0) continue;  // the shared node pixel
       w->pts.push_back(e.pixels.points[idx]);
-      w->w.push_back(PixelWeight(e.pixels.thickness[idx], max_thickness));
+      w->w.push_back(PixelWeight(e.pixels.thickness[idx], max_thickness) * trim[idx]);
     }
     w->segments.push_back(h.edges[i].edge);
   }
@@ -234,6 +235,7 @@ void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
       }
     }
     cost(0.5 * (lo + hi), true);
+    if (getenv("PARSIMONY_DEBUG_T")) fprintf(stderr, "T node %d (%.1f,%.1f) host %d t0 %.3f t %.3f -> (%.1f,%.1f) movable %zu\n", v, graph.nodes[v].position.x(), graph.nodes[v].position.y(), it->second.front(), t0, 0.5*(lo+hi), host.Eval(0.5*(lo+hi)).x(), host.Eval(0.5*(lo+hi)).y(), movable.size());
   }
 }
 

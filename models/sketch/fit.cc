@@ -139,7 +139,29 @@ double PixelWeight(double thickness_px, double max_thickness_px) {
   return 1.0 - 0.5 * std::clamp(thickness_px / max_thickness_px, 0.0, 1.0);
 }
 
-EdgeMoments ComputeMoments(const PixelChain& chain, double max_thickness_px) {
+std::vector<double> JunctionTrimWeights(const TopoGraph& graph, int e) {
+  const TopoGraph::Edge& edge = graph.edges[e];
+  const auto& pts = edge.pixels.points;
+  const int n = static_cast<int>(pts.size());
+  std::vector<double> w(n, 1.0);
+  const int max_trim = static_cast<int>(0.4 * n);
+  for (int end = 0; end < 2; ++end) {
+    const int node = end == 0 ? edge.from : edge.to;
+    if (graph.nodes[node].degree < 3) continue;
+    const int first = end == 0 ? 0 : n - 1;
+    const double radius = std::max(2.0, edge.pixels.thickness[first]);
+    const Vec2 centre = graph.nodes[node].position;
+    for (int k = 0; k < max_trim; ++k) {
+      const int i = end == 0 ? k : n - 1 - k;
+      if ((pts[i] - centre).norm() > radius) break;
+      w[i] = 0;
+    }
+  }
+  return w;
+}
+
+EdgeMoments ComputeMoments(const PixelChain& chain, double max_thickness_px,
+                           const std::vector<double>& multipliers) {
   EdgeMoments m;
   for (auto& v : m.mp) v.setZero();
   const std::vector<double> s = ChordLengthParameters(chain.points);
@@ -149,7 +171,8 @@ EdgeMoments ComputeMoments(const PixelChain& chain, double max_thickness_px) {
   }
   m.length_px = length;
   for (size_t i = 0; i < chain.points.size(); ++i) {
-    const double w = PixelWeight(chain.thickness[i], max_thickness_px);
+    const double w = PixelWeight(chain.thickness[i], max_thickness_px) *
+                     (multipliers.empty() ? 1.0 : multipliers[i]);
     const Vec2& p = chain.points[i];
     double sp = 1;
     for (int j = 0; j <= 6; ++j) {

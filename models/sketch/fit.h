@@ -33,7 +33,17 @@ struct EdgeMoments {
   int count = 0;                   // pixels
 };
 
-EdgeMoments ComputeMoments(const PixelChain& chain, double max_thickness_px);
+// `multipliers` (empty, or one per pixel) scale the pixels' weights.
+EdgeMoments ComputeMoments(const PixelChain& chain, double max_thickness_px,
+                           const std::vector<double>& multipliers = {});
+
+// Weight multipliers of edge `e`'s pixels: 0 within the blob of a junction
+// end node (three or more edges), where the skeleton bends toward the other
+// branches, 1 elsewhere. The blob radius is the line thickness measured at
+// the node (at least 2 px); at most 40 % of a chain is trimmed at each end,
+// so every edge keeps pixels to fit. Fitting then extrapolates the curves
+// into the junction, which is where the drawn lines actually meet.
+std::vector<double> JunctionTrimWeights(const TopoGraph& graph, int e);
 
 // One edge of a hyperedge, traversed forward or reversed.
 struct OrientedEdge {

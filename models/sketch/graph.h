@@ -54,8 +54,8 @@ struct TopoGraph {
 // is at most the node cluster's radius + 1.5 px. A self-loop with fewer than
 // 2 interior pixels is not an edge: its pixels count in the node's
 // num_pixels. A blob that thinning left in the middle of a line (2x2 block,
-// staircase corner) makes a junction node of degree 2: ExtractSkeleton's
-// output has none. Edges are ordered by their start node, then by the
+// staircase corner) makes a junction node of degree 2, a blob with no
+// branch one of degree 0: ExtractSkeleton's output has neither. Edges are ordered by their start node, then by the
 // raster order of the start pixel and its neighbours (E, NE, N, NW, W, SW,
 // S, SE): the result depends on the pixels only.
 TopoGraph BuildGraph(const cv::Mat& skeleton, const cv::Mat& thickness);

@@ -55,8 +55,9 @@ std::shared_ptr<const HypergraphProblem> MakeProblem(const TopoGraph& graph,
   p->constraints = constraints;
   const int num_edges = static_cast<int>(graph.edges.size());
   p->moments.reserve(num_edges);
-  for (const auto& e : graph.edges) {
-    p->moments.push_back(ComputeMoments(e.pixels, max_thickness_px));
+  for (int e = 0; e < num_edges; ++e) {
+    p->moments.push_back(ComputeMoments(graph.edges[e].pixels, max_thickness_px,
+                                        JunctionTrimWeights(graph, e)));
   }
   p->node_edges.assign(graph.nodes.size(), {});
   for (int e = 0; e < num_edges; ++e) {

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <glog/logging.h>
+
 namespace parsimony::models::sketch {
 namespace {
 
@@ -114,6 +116,8 @@ Status PruneOptions::Check() const {
   std::ostringstream err;
   if (!(max_length_px >= 0)) {
     err << "PruneOptions.max_length_px = " << max_length_px << " must be >= 0";
+  } else if (!(max_stub_px >= 0)) {
+    err << "PruneOptions.max_stub_px = " << max_stub_px << " must be >= 0";
   } else if (!(max_angle_deg >= 0 && max_angle_deg <= 90)) {
     err << "PruneOptions.max_angle_deg = " << max_angle_deg << " must be in [0, 90]";
   } else {
@@ -152,6 +156,16 @@ int PruneSpurs(const PruneOptions& options, TopoGraph* g) {
       int left = degree[v];
       for (const auto& [len, e] : spurs) {
         if (left < 3) break;  // a junction of two is a line, not a fork
+        const auto& edge = g->edges[e];
+        const double junction_thickness =
+            edge.from == v ? edge.pixels.thickness.front() : edge.pixels.thickness.back();
+        if (options.max_stub_px > 0 &&
+            len < std::max(options.max_stub_px, 2 * std::min(junction_thickness, 0.5 * len + 1))) {
+          removed[e] = true;
+          --left;
+          ++count;
+          continue;
+        }
         const Vec2 d = DirectionFrom(g->edges[e], v);
         bool parallel = false;
         for (int f : at[v]) {
@@ -172,6 +186,49 @@ int PruneSpurs(const PruneOptions& options, TopoGraph* g) {
     Compact(removed, g);
   }
   return total;
+}
+
+void RefineChainsToInk(const cv::Mat& gray, TopoGraph* g) {
+  CHECK_EQ(gray.type(), CV_8UC1);
+  for (auto& e : g->edges) {
+    auto& pts = e.pixels.points;
+    const int n = static_cast<int>(pts.size());
+    if (n < 5) continue;
+    std::vector<Vec2> out = pts;
+    const double end_keep[2] = {g->nodes[e.from].degree >= 3 ? 1.0 : 0.0,
+                                g->nodes[e.to].degree >= 3 ? 1.0 : 0.0};
+    for (int i = 1; i + 1 < n; ++i) {
+      const double r = std::max(1.5, 0.5 * e.pixels.thickness[i] + 1.0);
+      // Near a junction the disc would see the other branches.
+      if ((end_keep[0] > 0 && (pts[i] - pts.front()).norm() < 2 * r + 1) ||
+          (end_keep[1] > 0 && (pts[i] - pts.back()).norm() < 2 * r + 1)) {
+        continue;
+      }
+      const Vec2 tangent = pts[std::min(n - 1, i + 2)] - pts[std::max(0, i - 2)];
+      if (tangent.norm() == 0) continue;
+      const Vec2 normal = Vec2(-tangent.y(), tangent.x()).normalized();
+      // Pixel (x, y) has its centre at (x + 0.5, y + 0.5).
+      const int x0 = std::max(0, static_cast<int>(std::floor(pts[i].x() - r)));
+      const int x1 = std::min(gray.cols - 1, static_cast<int>(std::floor(pts[i].x() + r)));
+      const int y0 = std::max(0, static_cast<int>(std::floor(pts[i].y() - r)));
+      const int y1 = std::min(gray.rows - 1, static_cast<int>(std::floor(pts[i].y() + r)));
+      double sw = 0, sd = 0;
+      for (int y = y0; y <= y1; ++y) {
+        const uint8_t* row = gray.ptr<uint8_t>(y);
+        for (int x = x0; x <= x1; ++x) {
+          const Vec2 d = Vec2(x + 0.5, y + 0.5) - pts[i];
+          if (d.squaredNorm() > r * r) continue;
+          const double w = 255 - row[x];
+          sw += w;
+          sd += w * d.dot(normal);
+        }
+      }
+      if (sw <= 0) continue;
+      const double shift = std::clamp(sd / sw, -1.0, 1.0);
+      out[i] = pts[i] + shift * normal;
+    }
+    pts = std::move(out);
+  }
 }
 
 }  // namespace parsimony::models::sketch

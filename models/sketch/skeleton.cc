@@ -199,22 +199,65 @@ class BinaryGrid {
     Compact();
   }
 
-  // Deletes, in raster order until nothing changes, every pixel that has
-  // two mutually adjacent 4-neighbours (a staircase corner, a 2x2 block) and
-  // whose removal keeps the topology (Yokoi's 8-connectivity number is 1).
-  // Zhang-Suen leaves such corners; without them a pixel with three or more
-  // 8-neighbours is a real junction, which graph building counts on.
-  void RemoveStaircases() {
+  // Deletes, in raster order until nothing changes, every pixel with two or
+  // more neighbours whose removal keeps the topology (Yokoi's
+  // 8-connectivity number is 1): staircase corners, corners of 2x2 blocks,
+  // one-pixel bumps, which Zhang-Suen leaves. Line ends (one neighbour) and
+  // pixels a line runs through (connectivity 2 or more) stay, so lines do
+  // not shrink; afterwards a pixel with three or more 8-neighbours is a real
+  // junction, which graph building counts on.
+  void RemoveRedundantPixels() {
     for (bool changed = true; changed;) {
       changed = false;
       for (int p : pixels_) {
-        if (on_[p] && StaircaseCorner(p)) {
+        if (on_[p] && Redundant(p)) {
           on_[p] = 0;
           changed = true;
         }
       }
       Compact();
     }
+  }
+
+  // Deletes spurs: chains from an endpoint to a junction (a pixel with 3+
+  // neighbours) of at most max(2, t / 2) pixels, t the thickness at the
+  // junction (`thickness`: CV_32FC1, unpadded). Thinning leaves such stubs
+  // at corners of the ink; a real branch that short is a bump. One pass over
+  // the endpoints there are at the start: what a deletion exposes stays.
+  void PruneSpurs(const cv::Mat& thickness) {
+    std::vector<int> ends, path;
+    for (int p : pixels_) {
+      if (Neighbours(p) == 1) ends.push_back(p);
+    }
+    for (int e : ends) {
+      if (!on_[e] || Neighbours(e) != 1) continue;
+      path.assign(1, e);
+      int prev = -1, cur = e;
+      bool to_junction = false;
+      while (true) {
+        int next = -1;
+        for (int k = 0; k < 8; ++k) {
+          const int q = cur + ring_[k];
+          if (on_[q] && q != prev && std::find(path.begin(), path.end(), q) == path.end()) {
+            next = q;
+            break;
+          }
+        }
+        if (next < 0) break;
+        if (Neighbours(next) >= 3) {
+          const float t = thickness.at<float>(next / stride_ - 1, next % stride_ - 1);
+          to_junction = static_cast<double>(path.size()) <= std::max(2.0, t / 2.0);
+          break;
+        }
+        if (path.size() > 64) break;  // long: a branch, not a spur
+        path.push_back(next);
+        prev = cur;
+        cur = next;
+      }
+      if (!to_junction) continue;
+      for (int p : path) on_[p] = 0;
+    }
+    Compact();
   }
 
   // 255 on the pixels, 0 elsewhere.
@@ -225,6 +268,12 @@ class BinaryGrid {
   }
 
  private:
+  int Neighbours(int p) const {
+    int c = 0;
+    for (int k = 0; k < 8; ++k) c += on_[p + ring_[k]];
+    return c;
+  }
+
   bool HasBackgroundNeighbour(int p) const {
     for (int k = 0; k < 8; ++k) {
       if (!on_[p + ring_[k]]) return true;
@@ -246,14 +295,11 @@ class BinaryGrid {
     return !(p2 && p4 && p8) && !(p2 && p6 && p8);
   }
 
-  bool StaircaseCorner(int p) const {
+  bool Redundant(int p) const {
     int on[8];
     int count = 0;
     for (int k = 0; k < 8; ++k) count += on[k] = on_[p + ring_[k]];
     if (count < 2) return false;
-    const bool corner = (on[0] && on[2]) || (on[2] && on[4]) || (on[4] && on[6]) ||
-                        (on[6] && on[0]);
-    if (!corner) return false;
     int connectivity = 0;
     for (int k = 0; k < 8; k += 2) {
       const int a = 1 - on[k], b = 1 - on[(k + 1) & 7], c = 1 - on[(k + 2) & 7];
@@ -278,15 +324,10 @@ class BinaryGrid {
 cv::Mat Thin(const cv::Mat& mask) {
   BinaryGrid grid(mask);
   grid.ZhangSuen();
-  grid.RemoveStaircases();
+  grid.RemoveRedundantPixels();
   return grid.ToMat();
 }
 
-void RemoveStaircases(cv::Mat* mask) {
-  BinaryGrid grid(*mask);
-  grid.RemoveStaircases();
-  *mask = grid.ToMat();
-}
 
 // ---------------------------------------------------------------------------
 // Binarization. Ink is dark.
@@ -407,19 +448,21 @@ TrappedBalls TrapBalls(const cv::Mat& paper, int radius) {
 // Region growth (thesis 4.1.1: "we then iteratively dilate the regions until
 // they meet"). Every pixel the balls did not reach takes the label of the
 // nearest labelled pixel; `steps` is the growth distance, 0 on the opened
-// paper. With no region at all (an all-ink page), `steps` is the distance to
-// the paper or the page border and labels stay 0.
+// paper, and `source` the linear index of that nearest labelled pixel (-1 on
+// the opened paper). With no region at all (an all-ink page), `steps` is the
+// distance to the paper or the page border, labels stay 0 and `source` -1.
 void GrowRegions(const TrappedBalls& balls, const cv::Mat& ink, cv::Mat* regions,
-                 cv::Mat* steps) {
+                 cv::Mat* steps, cv::Mat* source) {
   if (balls.num_regions == 0) {
     *regions = cv::Mat(ink.size(), CV_32SC1, cv::Scalar(0));
+    *source = cv::Mat(ink.size(), CV_32SC1, cv::Scalar(-1));
     *steps = DistanceToBackground(ink);
     return;
   }
   // The nearest labelled pixel of an unlabelled one is on the boundary of
   // the labelled set (a 4-neighbour inward would be nearer), so the boundary
   // alone is the source: a small label table. OpenCV's labels go straight
-  // into `regions`, then become region labels.
+  // into `source`, then become linear indices.
   cv::Mat inner, sources_zero;
   cv::erode(balls.opened, inner,
             cv::getStructuringElement(cv::MORPH_CROSS, cv::Size(3, 3)),
@@ -428,25 +471,29 @@ void GrowRegions(const TrappedBalls& balls, const cv::Mat& ink, cv::Mat* regions
   sources_zero |= inner;
   const int size = ink.rows * ink.cols;
   const int n = size - cv::countNonZero(sources_zero);
-  cv::distanceTransform(sources_zero, *steps, *regions, cv::DIST_L2,
-                        cv::DIST_MASK_5, cv::DIST_LABEL_PIXEL);
-  std::vector<int> region_of_label(static_cast<size_t>(n) + 1, 0);
+  cv::distanceTransform(sources_zero, *steps, *source, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_PIXEL);
+  std::vector<int> index_of_label(static_cast<size_t>(n) + 1, -1);
+  const uint8_t* zero = sources_zero.ptr<uint8_t>(0);
+  int* src = source->ptr<int>(0);
+  for (int i = 0; i < size; ++i) {
+    if (zero[i]) continue;
+    CHECK(src[i] >= 1 && src[i] <= n) << "distanceTransform label out of range";
+    index_of_label[src[i]] = i;
+  }
+  *regions = cv::Mat(ink.size(), CV_32SC1);
   const int* labels = balls.labels.ptr<int>(0);
   const uint8_t* opened = balls.opened.ptr<uint8_t>(0);
-  const uint8_t* zero = sources_zero.ptr<uint8_t>(0);
   int* r = regions->ptr<int>(0);
   float* d = steps->ptr<float>(0);
   for (int i = 0; i < size; ++i) {
-    if (zero[i]) continue;
-    CHECK(r[i] >= 1 && r[i] <= n) << "distanceTransform label out of range";
-    region_of_label[r[i]] = labels[i];
-  }
-  for (int i = 0; i < size; ++i) {
     if (opened[i]) {
       r[i] = labels[i];
+      src[i] = -1;
       d[i] = 0;
     } else {
-      r[i] = region_of_label[r[i]];
+      src[i] = index_of_label[src[i]];
+      r[i] = labels[src[i]];
     }
   }
 }
@@ -478,6 +525,48 @@ cv::Mat Frontier(const cv::Mat& regions, const cv::Mat& steps) {
 }
 
 // ---------------------------------------------------------------------------
+// Self-contacts, an addition to the frontier rule: where a region meets
+// itself across the ink, its growth fronts come from boundary points far
+// apart (the two sides of a stroke) although the labels agree. That happens
+// where an X crossing has the same region in opposite corners (the frontier
+// alone gives two curves that kiss without touching) and on short pieces of
+// stroke between two skeleton branches, too near the skeleton to count as
+// open curves. Of each 4-adjacent pair in `near` with one region and
+// sources on opposite sides (the directions to them more than 120 degrees
+// apart: 180 on a stroke's centre line, less towards its end; along one
+// side of a line they agree up to the chamfer's noise), the farther from the
+// paper is marked.
+constexpr double kSelfContactCos = -0.5;
+
+cv::Mat SelfContacts(const cv::Mat& regions, const cv::Mat& steps, const cv::Mat& source,
+                     const cv::Mat& near) {
+  const int rows = regions.rows, cols = regions.cols;
+  cv::Mat marks = cv::Mat::zeros(regions.size(), CV_8UC1);
+  const int* r = regions.ptr<int>(0);
+  const float* d = steps.ptr<float>(0);
+  const int* src = source.ptr<int>(0);
+  const uint8_t* n = near.ptr<uint8_t>(0);
+  uint8_t* m = marks.ptr<uint8_t>(0);
+  auto check = [&](int p, int q) {
+    if (!n[q] || r[p] != r[q] || src[p] < 0 || src[q] < 0) return;
+    const double px = src[p] % cols - p % cols, py = src[p] / cols - p / cols;
+    const double qx = src[q] % cols - q % cols, qy = src[q] / cols - q / cols;
+    const double dot = px * qx + py * qy;
+    if (dot >= kSelfContactCos * std::sqrt((px * px + py * py) * (qx * qx + qy * qy))) return;
+    m[d[p] >= d[q] ? p : q] = 255;
+  };
+  for (int y = 0; y < rows; ++y) {
+    for (int x = 0; x < cols; ++x) {
+      const int p = y * cols + x;
+      if (!n[p]) continue;
+      if (x + 1 < cols) check(p, p + 1);
+      if (y + 1 < rows) check(p, p + cols);
+    }
+  }
+  return marks;
+}
+
+// ---------------------------------------------------------------------------
 // Holes to fill before thinning open curves: paper the ball never reached
 // that is enclosed by ink (touches neither a region nor the page border) and
 // holds no ball. Those are slivers between overlapping strokes; thinning
@@ -504,6 +593,33 @@ cv::Mat EnclosedSlivers(const cv::Mat& paper, const TrappedBalls& balls) {
   return out;
 }
 
+// Whether pixel `to` is at most `steps` 8-neighbour steps from pixel `from`
+// along `skeleton` (linear indices). A small breadth-first search.
+bool WithinSkeletonSteps(const cv::Mat& skeleton, int from, int to, int steps) {
+  const int rows = skeleton.rows, cols = skeleton.cols;
+  const uint8_t* s = skeleton.ptr<uint8_t>(0);
+  std::vector<int> seen{from};
+  size_t layer_begin = 0;
+  for (int depth = 0; depth <= steps; ++depth) {
+    const size_t layer_end = seen.size();
+    for (size_t i = layer_begin; i < layer_end; ++i) {
+      const int p = seen[i];
+      if (p == to) return true;
+      if (depth == steps) continue;
+      const int x = p % cols, y = p / cols;
+      for (int k = 0; k < 8; ++k) {
+        const int nx = x + kRingDx[k], ny = y + kRingDy[k];
+        if (nx < 0 || ny < 0 || nx >= cols || ny >= rows) continue;
+        const int q = ny * cols + nx;
+        if (s[q] && std::find(seen.begin(), seen.end(), q) == seen.end()) seen.push_back(q);
+      }
+    }
+    layer_begin = layer_end;
+    if (layer_begin == seen.size()) break;
+  }
+  return false;
+}
+
 // ---------------------------------------------------------------------------
 // Open curves (thesis 4.1.1: "pixels of open curves [are] the ones that are
 // at a distance greater than the local thickness of the closest skeleton
@@ -511,30 +627,41 @@ cv::Mat EnclosedSlivers(const cv::Mat& paper, const TrappedBalls& balls) {
 // morphological thinning"). A stroke with paper on both sides has one region
 // around it and no frontier: this is the only stage that sees it.
 //
+// Self-contacts (see SelfContacts) within the local thickness of the region
+// skeleton join the open ink before thinning: they are the parts of open
+// strokes too near the skeleton to be far, and the links of kissing curves.
+//
 // Each thinned piece is joined to the region skeleton from its ends (nearest
 // first): an end within the local thickness + 2 px of its nearest skeleton
 // pixel, or within the thickness of both lines + 2 px when the straight way
 // there stays in ink, gets a straight 8-connected pixel line to it. Further
-// ends of the same piece join too when they reach another part of the
-// skeleton. Pieces with no such end stay separate.
-void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper,
-                   const TrappedBalls& balls, const cv::Mat& steps,
+// ends of the same piece join too when they reach a part of the skeleton
+// that is not, along the skeleton, next to where the piece already joins.
+// Pieces with no such end stay separate.
+void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper, const TrappedBalls& balls,
+                   const cv::Mat& regions, const cv::Mat& steps, const cv::Mat& source,
                    cv::Mat* skeleton, cv::Mat* thickness) {
   const int rows = ink.rows, cols = ink.cols;
   const cv::Mat open_ink = ink | EnclosedSlivers(paper, balls);
-  const NearestSource nearest(*skeleton);
+  const cv::Mat region_skeleton = skeleton->clone();
+  const NearestSource nearest(region_skeleton);
   const float* dist = nearest.dist().ptr<float>(0);
   const float* thick_data = thickness->ptr<float>(0);
+  const float* step_data = steps.ptr<float>(0);
   cv::Mat far = cv::Mat::zeros(ink.size(), CV_8UC1);
+  cv::Mat near = cv::Mat::zeros(ink.size(), CV_8UC1);
   {
     const uint8_t* o = open_ink.ptr<uint8_t>(0);
     uint8_t* f = far.ptr<uint8_t>(0);
+    uint8_t* n = near.ptr<uint8_t>(0);
     for (int p = 0; p < rows * cols; ++p) {
-      if (!o[p]) continue;
       const int s = nearest.Nearest(p);
-      if (s < 0 || dist[p] > thick_data[s]) f[p] = 255;
+      const bool is_far = s < 0 || dist[p] > thick_data[s];
+      if (o[p] && is_far) f[p] = 255;
+      if (step_data[p] > 0 && !is_far) n[p] = 255;
     }
   }
+  far |= SelfContacts(regions, steps, source, near);
   const cv::Mat pieces = Thin(far);
 
   // Ends of each piece: pixels with at most one neighbour in it; a piece
@@ -581,7 +708,6 @@ void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper,
 
   // Pieces go in first, so that joins only fill pixels around them.
   float* thick_out = thickness->ptr<float>(0);
-  const float* step_data = steps.ptr<float>(0);
   for (int y = 0; y < rows; ++y) {
     const uint8_t* p = pieces.ptr<uint8_t>(y);
     uint8_t* s = skeleton->ptr<uint8_t>(y);
@@ -593,7 +719,7 @@ void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper,
   }
 
   const uint8_t* opened = balls.opened.ptr<uint8_t>(0);
-  std::vector<cv::Point> targets;  // joins of the current piece
+  std::vector<int> targets;  // skeleton pixels the current piece joins
   int current_piece = -1;
   for (const End& e : ends) {
     if (e.piece != current_piece) {
@@ -618,14 +744,13 @@ void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper,
       }
     }
     if (!join) continue;
+    const int reach = static_cast<int>(2 * (t_to + kJoinSlackPx)) + 2;
     bool new_place = true;
-    for (const cv::Point& t : targets) {
-      if (std::hypot(t.x - to.x, t.y - to.y) <= 2 * (t_to + kJoinSlackPx)) {
-        new_place = false;
-      }
+    for (int t : targets) {
+      if (WithinSkeletonSteps(region_skeleton, t, target, reach)) new_place = false;
     }
     if (!new_place) continue;
-    targets.push_back(to);
+    targets.push_back(target);
     cv::LineIterator it(ink.size(), from, to, 8);
     const int count = it.count;
     for (int i = 0; i < count; ++i, ++it) {
@@ -654,25 +779,32 @@ StatusOr<Skeleton> Extract(const cv::Mat& gray, const SkeletonOptions& options) 
 
   const TrappedBalls balls = TrapBalls(paper, options.ball_radius_px);
   out.num_regions = balls.num_regions;
-  cv::Mat steps;
-  GrowRegions(balls, out.ink, &out.regions, &steps);
-
-  if (balls.num_regions >= 2) {
-    out.skeleton = Thin(Frontier(out.regions, steps));
-  }
-  {
+  cv::Mat steps, source;
+  GrowRegions(balls, out.ink, &out.regions, &steps, &source);
+  const int size = gray.rows * gray.cols;
+  auto set_thickness = [&] {
+    out.thickness.setTo(0);
     const uint8_t* sk = out.skeleton.ptr<uint8_t>(0);
     const float* st = steps.ptr<float>(0);
     float* th = out.thickness.ptr<float>(0);
-    for (int i = 0; i < gray.rows * gray.cols; ++i) {
+    for (int i = 0; i < size; ++i) {
       if (sk[i]) th[i] = ThicknessFromSteps(st[i]);
     }
-  }
+  };
 
+  if (balls.num_regions >= 2) {
+    out.skeleton = Thin(Frontier(out.regions, steps));
+    set_thickness();
+  }
   if (options.open_curves) {
-    AddOpenCurves(out.ink, paper, balls, steps, &out.skeleton, &out.thickness);
-    // Joins meet the skeleton at staircase corners.
-    RemoveStaircases(&out.skeleton);
+    AddOpenCurves(out.ink, paper, balls, out.regions, steps, source, &out.skeleton,
+                  &out.thickness);
+    // Thinning leaves stubs at the corners of the ink; joins meet the
+    // skeleton at staircase corners.
+    BinaryGrid grid(out.skeleton);
+    grid.PruneSpurs(out.thickness);
+    grid.RemoveRedundantPixels();
+    out.skeleton = grid.ToMat();
     out.thickness.setTo(0, out.skeleton == 0);
   }
   return out;

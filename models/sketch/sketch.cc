@@ -144,6 +144,7 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
   t0 = std::chrono::steady_clock::now();
   TopoGraph graph = BuildGraph(skeleton->skeleton, skeleton->thickness);
   PruneSpurs(options.prune, &graph);
+  RefineChainsToInk(gray, &graph);
   std::vector<double> thickness;
   for (const auto& e : graph.edges) {
     thickness.insert(thickness.end(), e.pixels.thickness.begin(), e.pixels.thickness.end());

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "tests/io/temp_dir.h"
 #include "tests/support/drawings.h"
@@ -217,6 +218,97 @@ TEST(CliTest, SlurmShardsSplitTheInputsWithoutOverlap) {
                           " --shard auto");
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("SLURM_ARRAY_TASK_ID"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
+
+namespace parsimony::scheduler {
+namespace {
+
+TEST(CliSketchTest, VectorizesWritesReportAndRefusesNonImages) {
+  TempDir dir;
+  const std::string in = WriteDrawing(dir, "d.png", 31);
+  Outcome o = RunParsimony("sketch " + in + " -o " + dir.File("d.svg") + " --report " +
+                           dir.File("d.json") + " --dump-initial " + dir.File("init.svg") +
+                           " --threads 1 --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const nlohmann::json report = ReadJsonFile(dir.File("d.json"));
+  EXPECT_GE(report["result"]["curves"].get<int>(), 1);
+  EXPECT_EQ(report["options"]["lambda"], 0.6);
+  EXPECT_TRUE(fs::exists(dir.File("init.svg")));
+  std::ifstream svg(dir.File("d.svg"));
+  std::stringstream text;
+  text << svg.rdbuf();
+  EXPECT_NE(text.str().find("<path"), std::string::npos);
+
+  const std::string bogus = dir.Write("bogus.png", "definitely not a PNG");
+  o = RunParsimony("sketch " + bogus + " -o " + dir.File("b.svg"));
+  EXPECT_EQ(o.code, 1);
+  EXPECT_EQ(Lines(o.err), 1);
+  EXPECT_FALSE(fs::exists(dir.File("b.svg")));
+
+  o = RunParsimony("sketch " + in + " --lambda 2");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("lambda"), std::string::npos);
+
+  dir.Write("c.json", "{\"merge\": [[0]]}");
+  o = RunParsimony("sketch " + in + " --constraints " + dir.File("c.json"));
+  EXPECT_EQ(o.code, 1);
+  EXPECT_NE(o.err.find("merge"), std::string::npos);
+}
+
+TEST(CliSketchTest, BlankPageGivesEmptySvgAndWarning) {
+  TempDir dir;
+  const std::string in = dir.File("blank.png");
+  cv::imwrite(in, cv::Mat(40, 50, CV_8UC1, cv::Scalar(255)));
+  const Outcome o = RunParsimony("sketch " + in + " -o " + dir.File("b.svg") + " --quiet");
+  EXPECT_EQ(o.code, 0) << o.err;
+  EXPECT_NE(o.err.find("warning"), std::string::npos);
+  std::ifstream svg(dir.File("b.svg"));
+  std::stringstream text;
+  text << svg.rdbuf();
+  EXPECT_NE(text.str().find("<svg"), std::string::npos);
+  EXPECT_EQ(text.str().find("<path"), std::string::npos);
+}
+
+TEST(CliSketchTest, ColorAnd16BitScansWork) {
+  TempDir dir;
+  testing::DrawingOptions opt;
+  opt.width = 120;
+  opt.height = 100;
+  opt.num_curves = 3;
+  opt.margin = 10;
+  opt.seed = 5;
+  const cv::Mat gray = testing::GenerateDrawing(opt).image;
+  cv::Mat color, deep;
+  cv::cvtColor(gray, color, cv::COLOR_GRAY2BGR);
+  gray.convertTo(deep, CV_16U, 257);
+  cv::imwrite(dir.File("color.png"), color);
+  cv::imwrite(dir.File("deep.png"), deep);
+  for (const char* name : {"color.png", "deep.png"}) {
+    const Outcome o = RunParsimony("sketch " + dir.File(name) + " -o " + dir.File("o.svg") +
+                                   " --report " + dir.File("o.json") + " --quiet");
+    EXPECT_EQ(o.code, 0) << name << ": " << o.err;
+    EXPECT_GE(ReadJsonFile(dir.File("o.json"))["result"]["curves"].get<int>(), 2) << name;
+  }
+}
+
+TEST(CliSketchTest, SameSeedSameSvgForOneAndTwoThreads) {
+  TempDir dir;
+  const std::string in = WriteDrawing(dir, "d.png", 33);
+  std::string svgs[2];
+  for (int threads = 1; threads <= 2; ++threads) {
+    const std::string out = dir.File("t" + std::to_string(threads) + ".svg");
+    const Outcome o = RunParsimony("sketch " + in + " -o " + out + " --chains 2 --quiet",
+                                   "OMP_NUM_THREADS=" + std::to_string(threads));
+    ASSERT_EQ(o.code, 0) << o.err;
+    std::ifstream f(out);
+    std::stringstream text;
+    text << f.rdbuf();
+    svgs[threads - 1] = text.str();
+  }
+  EXPECT_EQ(svgs[0], svgs[1]);
 }
 
 }  // namespace

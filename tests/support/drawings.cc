@@ -17,6 +17,7 @@ struct Sample {
   Vec2 tangent;
   int curve;
   double t;
+  double arc_to_end = 1e9;  // along its chain, to the nearer end
 };
 
 std::vector<Sample> SampleCurve(const Bezier& c, int id, double step) {
@@ -104,28 +105,57 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
   Grid grid(std::max(4.0, sep));
   const double diag = std::hypot(o.width, o.height);
   int attempts = 0;
-  while (static_cast<int>(d.curves.size()) < o.num_curves && attempts < 4000) {
+  std::vector<int> host_of_piece;  // chain id of each piece
+  while (d.num_chains < o.num_curves && attempts < 4000) {
     ++attempts;
     Vec2 a = random_point();
     int host = -1;
     if (!d.curves.empty() && rng.Uniform() < o.t_junction_fraction) {
-      host = static_cast<int>(rng.UniformInt(uint64_t(d.curves.size())));
-      a = d.curves[host].Eval(rng.Uniform(0.25, 0.75));
+      const int piece = static_cast<int>(rng.UniformInt(uint64_t(d.curves.size())));
+      host = host_of_piece[piece];
+      a = d.curves[piece].Eval(rng.Uniform(0.25, 0.75));
     }
     // A long, gently bent curve: end 0.2-0.45 diagonals away, inner control
-    // points off the chord by at most a quarter of its length.
-    const double angle = rng.Uniform(0, 2 * M_PI);
-    const double len = rng.Uniform(0.2, 0.45) * diag;
-    const Vec2 b = a + len * Vec2(std::cos(angle), std::sin(angle));
-    if (!inside(b)) continue;
-    const Vec2 chord = b - a;
-    const Vec2 normal(-chord.y(), chord.x());
-    const Vec2 c1 = a + chord / 3 + rng.Uniform(-0.25, 0.25) * normal;
-    const Vec2 c2 = a + 2 * chord / 3 + rng.Uniform(-0.25, 0.25) * normal;
-    if (!inside(c1) || !inside(c2)) continue;
-    const Bezier candidate({a, c1, c2, b});
+    // points off the chord by at most a quarter of its length; with
+    // max_pieces > 1, a chain of cubics joined with continuous tangents,
+    // each turning away from the last.
+    const int pieces = 1 + static_cast<int>(rng.UniformInt(uint64_t(std::max(1, o.max_pieces))));
+    double angle = rng.Uniform(0, 2 * M_PI);
+    const double len = rng.Uniform(0.2, 0.45) * diag / pieces;
+    std::vector<Bezier> chain;
+    Vec2 start = a, lead = Vec2::Zero();
+    bool placed = true;
+    for (int k = 0; k < pieces && placed; ++k) {
+      const Vec2 b = start + len * Vec2(std::cos(angle), std::sin(angle));
+      const Vec2 chord = b - start;
+      const Vec2 normal(-chord.y(), chord.x());
+      const Vec2 c1 = k == 0 ? Vec2(start + chord / 3 + rng.Uniform(-0.25, 0.25) * normal)
+                             : Vec2(start + lead * (chord.norm() / 3));
+      const Vec2 c2 = start + 2 * chord / 3 + rng.Uniform(-0.25, 0.25) * normal;
+      placed = inside(b) && inside(c1) && inside(c2);
+      chain.push_back(Bezier({start, c1, c2, b}));
+      lead = (b - c2).normalized();
+      start = b;
+      const double turn = rng.Uniform(35, 75) * M_PI / 180 * (rng.Uniform() < 0.5 ? -1 : 1);
+      angle = std::atan2(lead.y(), lead.x()) + turn;
+    }
+    if (!placed) continue;
+    double chain_length = 0;
+    for (const Bezier& piece : chain) chain_length += piece.Length();
     const int id = static_cast<int>(d.curves.size());
-    std::vector<Sample> samples = SampleCurve(candidate, id, 1.0);
+    std::vector<Sample> samples;
+    double walked = 0;
+    for (const Bezier& piece : chain) {
+      const double piece_length = piece.Length();
+      for (Sample smp : SampleCurve(piece, id, 1.0)) {
+        smp.t = (walked + smp.t * piece_length) / chain_length;  // along the chain
+        samples.push_back(smp);
+      }
+      walked += piece_length;
+    }
+    for (Sample& smp : samples) {
+      smp.arc_to_end = std::min(smp.t, 1 - smp.t) * chain_length;
+    }
     std::vector<Junction> found;
     bool ok = true;
     if (o.separation_px > 0) {
@@ -134,21 +164,21 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
         double dist;
         const Sample* s = grid.Nearest(samples[i].p, sep, -1, &dist);
         if (!s) continue;
-        const double arc_from_start = samples[i].t * candidate.Length();
+        const double arc_from_start = samples[i].t * chain_length;
         const double cos_angle = std::fabs(samples[i].tangent.dot(s->tangent));
         if (host >= 0 && s->curve == host && arc_from_start < 3 * sep) {
           if (cos_angle > std::cos(50 * M_PI / 180)) ok = false;
           continue;
         }
-        const bool end_zone = samples[i].t * candidate.Length() < 2 * sep ||
-                              (1 - samples[i].t) * candidate.Length() < 2 * sep;
+        // Ends, the candidate's or the other curve's, stay clear of curves.
+        const bool end_zone = samples[i].arc_to_end < 2 * sep || s->arc_to_end < 2 * sep;
         if (end_zone || cos_angle > std::cos(40 * M_PI / 180)) ok = false;
       }
       // Crossings: where the candidate passes within 1 px of another curve.
       for (size_t i = 0; i < samples.size() && ok; ++i) {
         double dist;
         const Sample* s = grid.Nearest(samples[i].p, 1.0, -1, &dist);
-        if (!s || (host >= 0 && s->curve == host && samples[i].t * candidate.Length() < 3 * sep)) {
+        if (!s || (host >= 0 && s->curve == host && samples[i].t * chain_length < 3 * sep)) {
           continue;
         }
         bool known = false;
@@ -162,8 +192,10 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
       }
     }
     if (!ok) continue;
-    for (const auto& s : samples) grid.Add(s);
-    d.curves.push_back(candidate);
+    for (const auto& smp : samples) grid.Add(smp);
+    host_of_piece.insert(host_of_piece.end(), chain.size(), id);
+    d.curves.insert(d.curves.end(), chain.begin(), chain.end());
+    ++d.num_chains;
     d.junctions.insert(d.junctions.end(), found.begin(), found.end());
   }
   for (const Bezier& curve : d.curves) {

@@ -15,7 +15,11 @@ namespace parsimony::testing {
 struct DrawingOptions {
   int width = 512;
   int height = 512;
+  // Number of curves (chains of pieces).
   int num_curves = 12;
+  // Each curve is a chain of 1..max_pieces cubic pieces joined with
+  // continuous tangents.
+  int max_pieces = 1;
   // Fraction of curves that start on another curve (T-junctions).
   double t_junction_fraction = 0.3;
   // Stroke width in pixels.
@@ -40,7 +44,8 @@ struct Junction {
 
 struct Drawing {
   cv::Mat image;                 // CV_8UC1, white paper, black ink
-  std::vector<Bezier> curves;    // the true centerlines
+  std::vector<Bezier> curves;    // the true centerlines: every piece
+  int num_chains = 0;            // curves as drawn (chains of pieces)
   std::vector<Junction> junctions;
 };
 

@@ -74,6 +74,10 @@ int main(int argc, char** argv) {
     }
     out << "</svg>\n";
   }
-  std::printf("%s: %zu curves, %zu junctions\n", argv[1], d.curves.size(), d.junctions.size());
+  std::printf("%s: %d curves (%zu pieces), %zu junctions\n", argv[1], d.num_chains,
+              d.curves.size(), d.junctions.size());
+  for (const auto& j : d.junctions) {
+    std::printf("junction %c %.1f %.1f\n", j.type, j.position.x(), j.position.y());
+  }
   return 0;
 }

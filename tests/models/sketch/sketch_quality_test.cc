@@ -60,10 +60,10 @@ TEST_P(ThicknessTest, AccurateAtEveryThickness) {
   const Outcome out = RunSketch(d);
   std::printf("thickness %d px: %zu curves (truth %zu), mean distance %.3f px, "
               "junction recall %.2f\n",
-              GetParam(), out.curves, d.curves.size(), out.mean_px, out.junction_recall);
+              GetParam(), out.curves, static_cast<size_t>(d.num_chains), out.mean_px, out.junction_recall);
   EXPECT_LE(out.mean_px, 0.6);
-  EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(d.curves.size()),
-              0.2 * d.curves.size());
+  EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(static_cast<size_t>(d.num_chains)),
+              0.2 * static_cast<size_t>(d.num_chains));
 }
 
 INSTANTIATE_TEST_SUITE_P(Fig412, ThicknessTest, ::testing::Values(1, 2, 4, 8, 12, 16, 24));
@@ -76,15 +76,17 @@ TEST(SketchQualityTest, SketchyStrokes) {
   const Drawing d = GenerateDrawing(o);
   const Outcome out = RunSketch(d);
   std::printf("sketchy: %zu curves (truth %zu), mean distance %.3f px\n", out.curves,
-              d.curves.size(), out.mean_px);
+              static_cast<size_t>(d.num_chains), out.mean_px);
   EXPECT_LE(out.mean_px, 1.0);
-  EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(d.curves.size()),
-              0.3 * d.curves.size());
+  EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(static_cast<size_t>(d.num_chains)),
+              0.3 * static_cast<size_t>(d.num_chains));
 }
 
 TEST(SketchQualityTest, LambdaTradesCurvesForAccuracy) {
+  // Curves of two or three pieces: the compact answer depends on λ.
   DrawingOptions o = Base(42);
   o.thickness = 3;
+  o.max_pieces = 3;
   const Drawing d = GenerateDrawing(o);
   std::vector<Outcome> outs;
   for (double lambda : {0.1, 0.5, 0.9}) {
