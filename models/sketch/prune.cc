@@ -157,10 +157,13 @@ int PruneSpurs(const PruneOptions& options, TopoGraph* g) {
       for (const auto& [len, e] : spurs) {
         if (left < 3) break;  // a junction of two is a line, not a fork
         const auto& edge = g->edges[e];
-        const double junction_thickness =
-            edge.from == v ? edge.pixels.thickness.front() : edge.pixels.thickness.back();
+        // The chain's median thickness: at the junction itself the estimate
+        // is inflated by the other branches.
+        std::vector<double> th = edge.pixels.thickness;
+        std::nth_element(th.begin(), th.begin() + th.size() / 2, th.end());
+        const double line_thickness = th[th.size() / 2];
         if (options.max_stub_px > 0 &&
-            len < std::max(options.max_stub_px, 2 * std::min(junction_thickness, 0.5 * len + 1))) {
+            len < std::max(options.max_stub_px, 2 * line_thickness)) {
           removed[e] = true;
           --left;
           ++count;
@@ -170,7 +173,12 @@ int PruneSpurs(const PruneOptions& options, TopoGraph* g) {
         bool parallel = false;
         for (int f : at[v]) {
           if (f == e || removed[f]) continue;
-          const double flen = Length(g->edges[f].pixels);
+          // Fans end together: the other branch is a dead end too. (A short
+          // tail past a shallow crossing is a real curve end.)
+          const auto& fe = g->edges[f];
+          const int f_other = fe.from == v ? fe.to : fe.from;
+          if (f_other == v || degree[f_other] != 1) continue;
+          const double flen = Length(fe.pixels);
           if (flen < len) continue;
           parallel = parallel || d.dot(DirectionFrom(g->edges[f], v)) >= cos_limit;
         }

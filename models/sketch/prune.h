@@ -15,11 +15,12 @@ namespace parsimony::models::sketch {
 
 struct PruneOptions {
   // A dead-end edge at most this long (px) whose direction at the junction
-  // is within max_angle_deg of another edge's there is a spur. 0 disables.
+  // is within max_angle_deg of another dead-end edge's there, at least as
+  // long, is a spur. 0 disables.
   double max_length_px = 30;
   double max_angle_deg = 30;
-  // A dead-end edge shorter than this (px), or than twice the line
-  // thickness at its junction, is a stub whatever its direction: the hooks
+  // A dead-end edge shorter than this (px), or than twice its median line
+  // thickness, is a stub whatever its direction: the hooks
   // that overlapping stroke ends leave. 0 disables.
   double max_stub_px = 6;
 

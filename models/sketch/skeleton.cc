@@ -9,7 +9,15 @@
 //   GrowRegions         the regions grown into everything the ball did not
 //                       reach (ink, gaps, slivers) until they meet
 //   Frontier            pixels where two regions meet, thinned
-//   AddOpenCurves       ink far from that skeleton, thinned and joined to it
+//   AddOpenCurves       ink far from that skeleton, and SelfContacts near it
+//                       (a region meeting itself across the ink), thinned and
+//                       joined to it
+//   PruneSpurs, RemoveRedundantPixels
+//                       stubs and staircases thinning leaves, removed
+//
+// Thinning is Zhang-Suen with cv::ximgproc::thinning's rule and result
+// (tested), on the contour pixels only: ximgproc visits the whole page on
+// every pass, 10-60 ms on 1024 x 1024 against well under 1 ms.
 //
 // Region growth is a Euclidean nearest-region transform (OpenCV's Voronoi
 // distance transform) instead of a step-by-step BFS: a pixel's nearest
@@ -51,13 +59,31 @@ constexpr double kJoinSlackPx = 2.0;
 constexpr int kRingDx[8] = {1, 1, 0, -1, -1, -1, 0, 1};
 constexpr int kRingDy[8] = {0, -1, -1, -1, 0, 1, 1, 1};
 
+// OpenCV's Voronoi distance transform (DIST_LABEL_PIXEL) labels every pixel
+// with the label of its nearest source pixel, and a source keeps its own: so
+// the sources name the labels. Table from label to the source's linear index
+// (-1 for labels no source has), with no assumption on the numbering.
+template <typename IsSource>
+std::vector<int> SourceOfLabel(const cv::Mat& labels, IsSource is_source) {
+  const int* l = labels.ptr<int>(0);
+  const int size = labels.rows * labels.cols;
+  int max_label = 0;
+  for (int i = 0; i < size; ++i) {
+    if (is_source(i)) max_label = std::max(max_label, l[i]);
+  }
+  std::vector<int> table(static_cast<size_t>(max_label) + 1, -1);
+  for (int i = 0; i < size; ++i) {
+    if (is_source(i)) table[l[i]] = i;
+  }
+  return table;
+}
+
 // For every pixel, the distance to and the nearest pixel of `sources`
-// (CV_8UC1, non-zero at sources), from OpenCV's Voronoi distance transform.
+// (CV_8UC1, non-zero at sources).
 class NearestSource {
  public:
-  explicit NearestSource(const cv::Mat& sources) : cols_(sources.cols) {
-    const int n = cv::countNonZero(sources);
-    if (n == 0) {
+  explicit NearestSource(const cv::Mat& sources) {
+    if (cv::countNonZero(sources) == 0) {
       dist_ = cv::Mat(sources.size(), CV_32FC1,
                       cv::Scalar(std::numeric_limits<float>::infinity()));
       labels_ = cv::Mat(sources.size(), CV_32SC1, cv::Scalar(0));
@@ -66,18 +92,8 @@ class NearestSource {
     }
     cv::distanceTransform(sources == 0, dist_, labels_, cv::DIST_L2, cv::DIST_MASK_5,
                           cv::DIST_LABEL_PIXEL);
-    // A source keeps its own label, so each source names its label; the
-    // only assumption on OpenCV's numbering is that labels are 1..n.
-    source_of_label_.assign(static_cast<size_t>(n) + 1, -1);
-    for (int y = 0; y < sources.rows; ++y) {
-      const uint8_t* s = sources.ptr<uint8_t>(y);
-      const int* l = labels_.ptr<int>(y);
-      for (int x = 0; x < sources.cols; ++x) {
-        if (!s[x]) continue;
-        CHECK(l[x] >= 1 && l[x] <= n) << "distanceTransform label out of range";
-        source_of_label_[l[x]] = y * cols_ + x;
-      }
-    }
+    const uint8_t* s = sources.ptr<uint8_t>(0);
+    source_of_label_ = SourceOfLabel(labels_, [s](int i) { return s[i] != 0; });
   }
 
   // CV_32FC1, chamfer 5x5 approximation of the L2 distance; +inf without
@@ -86,10 +102,8 @@ class NearestSource {
   // Linear index (y * cols + x) of the nearest source of the pixel with
   // linear index `i`; -1 without sources.
   int Nearest(int i) const { return source_of_label_[labels_.ptr<int>(0)[i]]; }
-  int Nearest(int x, int y) const { return Nearest(y * cols_ + x); }
 
  private:
-  int cols_;
   cv::Mat dist_;
   cv::Mat labels_;
   std::vector<int> source_of_label_;
@@ -220,7 +234,7 @@ class BinaryGrid {
   }
 
   // Deletes spurs: chains from an endpoint to a junction (a pixel with 3+
-  // neighbours) of at most max(2, t / 2) pixels, t the thickness at the
+  // neighbours) of at most max(2, t) pixels, t the thickness at the
   // junction (`thickness`: CV_32FC1, unpadded). Thinning leaves such stubs
   // at corners of the ink; a real branch that short is a bump. One pass over
   // the endpoints there are at the start: what a deletion exposes stays.
@@ -246,7 +260,7 @@ class BinaryGrid {
         if (next < 0) break;
         if (Neighbours(next) >= 3) {
           const float t = thickness.at<float>(next / stride_ - 1, next % stride_ - 1);
-          to_junction = static_cast<double>(path.size()) <= std::max(2.0, t / 2.0);
+          to_junction = static_cast<double>(path.size()) <= std::max(2.0, double{t});
           break;
         }
         if (path.size() > 64) break;  // long: a branch, not a spur
@@ -328,7 +342,6 @@ cv::Mat Thin(const cv::Mat& mask) {
   return grid.ToMat();
 }
 
-
 // ---------------------------------------------------------------------------
 // Binarization. Ink is dark.
 cv::Mat Binarize(const cv::Mat& gray, int threshold) {
@@ -381,8 +394,8 @@ TrappedBalls TrapBalls(const cv::Mat& paper, int radius) {
   const int min_area = cv::countNonZero(ball);
   for (int c = 1; c < n; ++c) relabel[c] = relabel[c] < min_area ? -1 : 0;
   // Labels in raster order of first appearance, whatever order the
-  // (possibly parallel) labelling used.
-  // In place: `components` becomes `labels`.
+  // (possibly parallel) labelling used; `components` becomes `labels` in
+  // place.
   cv::Mat seeds = cv::Mat::zeros(paper.size(), CV_8UC1);
   for (int y = 0; y < rows; ++y) {
     int* c = components.ptr<int>(y);
@@ -470,17 +483,12 @@ void GrowRegions(const TrappedBalls& balls, const cv::Mat& ink, cv::Mat* regions
   cv::bitwise_not(balls.opened, sources_zero);
   sources_zero |= inner;
   const int size = ink.rows * ink.cols;
-  const int n = size - cv::countNonZero(sources_zero);
   cv::distanceTransform(sources_zero, *steps, *source, cv::DIST_L2, cv::DIST_MASK_5,
                         cv::DIST_LABEL_PIXEL);
-  std::vector<int> index_of_label(static_cast<size_t>(n) + 1, -1);
   const uint8_t* zero = sources_zero.ptr<uint8_t>(0);
+  const std::vector<int> index_of_label =
+      SourceOfLabel(*source, [zero](int i) { return zero[i] == 0; });
   int* src = source->ptr<int>(0);
-  for (int i = 0; i < size; ++i) {
-    if (zero[i]) continue;
-    CHECK(src[i] >= 1 && src[i] <= n) << "distanceTransform label out of range";
-    index_of_label[src[i]] = i;
-  }
   *regions = cv::Mat(ink.size(), CV_32SC1);
   const int* labels = balls.labels.ptr<int>(0);
   const uint8_t* opened = balls.opened.ptr<uint8_t>(0);
@@ -493,6 +501,7 @@ void GrowRegions(const TrappedBalls& balls, const cv::Mat& ink, cv::Mat* regions
       d[i] = 0;
     } else {
       src[i] = index_of_label[src[i]];
+      CHECK_GE(src[i], 0) << "distanceTransform label without a source";
       r[i] = labels[src[i]];
     }
   }
@@ -781,32 +790,26 @@ StatusOr<Skeleton> Extract(const cv::Mat& gray, const SkeletonOptions& options) 
   out.num_regions = balls.num_regions;
   cv::Mat steps, source;
   GrowRegions(balls, out.ink, &out.regions, &steps, &source);
-  const int size = gray.rows * gray.cols;
-  auto set_thickness = [&] {
-    out.thickness.setTo(0);
+  if (balls.num_regions >= 2) {
+    out.skeleton = Thin(Frontier(out.regions, steps));
     const uint8_t* sk = out.skeleton.ptr<uint8_t>(0);
     const float* st = steps.ptr<float>(0);
     float* th = out.thickness.ptr<float>(0);
-    for (int i = 0; i < size; ++i) {
+    for (int i = 0; i < gray.rows * gray.cols; ++i) {
       if (sk[i]) th[i] = ThicknessFromSteps(st[i]);
     }
-  };
-
-  if (balls.num_regions >= 2) {
-    out.skeleton = Thin(Frontier(out.regions, steps));
-    set_thickness();
   }
   if (options.open_curves) {
     AddOpenCurves(out.ink, paper, balls, out.regions, steps, source, &out.skeleton,
                   &out.thickness);
-    // Thinning leaves stubs at the corners of the ink; joins meet the
-    // skeleton at staircase corners.
-    BinaryGrid grid(out.skeleton);
-    grid.PruneSpurs(out.thickness);
-    grid.RemoveRedundantPixels();
-    out.skeleton = grid.ToMat();
-    out.thickness.setTo(0, out.skeleton == 0);
   }
+  // Thinning leaves stubs at the corners of the ink; joins meet the
+  // skeleton at staircase corners.
+  BinaryGrid grid(out.skeleton);
+  grid.PruneSpurs(out.thickness);
+  grid.RemoveRedundantPixels();
+  out.skeleton = grid.ToMat();
+  out.thickness.setTo(0, out.skeleton == 0);
   return out;
 }
 

@@ -3,6 +3,10 @@
 // grown into the ink until they meet, skeleton = pixels where two or more
 // regions meet, local line thickness from the number of growth steps, and
 // open curves (ink far from that skeleton) thinned and joined to it.
+//
+// Deterministic (no threads of its own, no randomness); no file IO.
+// Thread-safe: it touches no state but its arguments. About 25-130 ms for a
+// 1024 x 1024 drawing (the spread is the allocator's page faults).
 #ifndef PARSIMONY_MODELS_SKETCH_SKELETON_H_
 #define PARSIMONY_MODELS_SKETCH_SKELETON_H_
 
@@ -19,8 +23,11 @@ struct SkeletonOptions {
   // Radius in pixels of the trapped ball: gaps in the lines narrower than
   // about twice this do not leak one region into another. Range: 1..64.
   int ball_radius_px = 3;
-  // Detect open curves (ink farther than the local thickness from the
-  // region skeleton); off for drawings made of closed regions.
+  // Detect open curves: ink farther than the local thickness from the
+  // region skeleton, and, nearer, ink where one region meets itself (a
+  // stroke's end on a line, an X crossing with one region in opposite
+  // corners); thinned and joined to the region skeleton. Off for drawings
+  // made of closed regions.
   bool open_curves = true;
 
   Status Check() const;
@@ -30,11 +37,17 @@ struct Skeleton {
   // CV_8UC1, 255 where the drawing has ink.
   cv::Mat ink;
   // CV_32SC1 region labels after growth (1..num_regions; every pixel
-  // labelled once regions have grown into the ink).
+  // labelled once regions have grown into the ink). Labels follow the
+  // raster order of the regions' first pixels. All 0 when there is no
+  // region (a page of ink, or one too small for the ball).
   cv::Mat regions;
   int num_regions = 0;
   // CV_8UC1, 255 on the one-pixel-wide centerlines (8-connected): region
-  // frontiers plus the thinned open curves joined to them.
+  // frontiers plus the thinned open curves joined to them. One pixel wide
+  // in the strict sense: no pixel can go without changing the topology
+  // unless it ends a line, so a pixel with three or more 8-neighbours is a
+  // junction. An X crossing may come out as two junctions a few pixels
+  // apart; stubs shorter than half the local thickness are pruned.
   cv::Mat skeleton;
   // CV_32FC1, local line thickness in pixels at skeleton pixels (0
   // elsewhere): twice the number of growth steps that reached the pixel,
@@ -45,8 +58,12 @@ struct Skeleton {
   cv::Mat thickness;
 };
 
-// `gray` is CV_8UC1 (paper light, ink dark). A page without ink gives an
-// empty skeleton, not an error. Errors only for bad options or input type.
+// `gray` is CV_8UC1 (paper light, ink dark), any size, ROIs allowed. A page
+// without ink (or, with Otsu, of nearly one gray level: below 24 levels of
+// contrast a light page is blank, a dark one all ink) gives an empty
+// skeleton, not an error; an all-ink page gives a degenerate one (the
+// thinned page). Errors: kInvalidArgument for bad options or an empty or
+// non-CV_8UC1 image, kInternal if OpenCV throws.
 StatusOr<Skeleton> ExtractSkeleton(const cv::Mat& gray,
                                    const SkeletonOptions& options);
 

@@ -32,6 +32,10 @@ int main(int argc, char** argv) {
       o.thickness = std::atof(v);
     } else if (flag == "--strokes") {
       o.strokes_per_curve = std::atoi(v);
+    } else if (flag == "--pieces") {
+      o.max_pieces = std::atoi(v);
+    } else if (flag == "--separation") {
+      o.separation_px = std::atof(v);
     } else if (flag == "--jitter") {
       o.stroke_jitter = std::atof(v);
     } else if (flag == "--seed") {
