@@ -73,6 +73,12 @@ struct TemperingOptions {
   double adaptation_halflife_rounds = 100;
   CoolingOptions cooling;
   StopOptions stop;
+  // With a wall-time budget (stop.max_wall_seconds > 0) and a cooling
+  // schedule: cool geometrically in time instead of per proposal, so that
+  // the coldest level reaches cooling.final_temperature when the budget
+  // ends, however fast the machine or however many replicas share it.
+  // Results then depend on timing.
+  bool cool_by_wall_time = false;
   // Stream identity: every random number of the run derives from these.
   uint64_t seed = 0;
   uint64_t image_id = 0;
@@ -198,6 +204,7 @@ TemperingResult<Model> RunTempering(std::vector<Model>& replicas,
   int64_t last_improvement_at = 0;
 
   int64_t step = 0;  // proposals made by each replica so far
+  double last_coldest = ladder[0];
   int64_t round = 0;
   const bool cooled =
       options.cooling.schedule != CoolingOptions::Schedule::kConstant;
@@ -216,14 +223,21 @@ TemperingResult<Model> RunTempering(std::vector<Model>& replicas,
       summary.message = "proposal budget spent";
       break;
     }
+    const bool by_time = cooled && options.cool_by_wall_time &&
+                         options.stop.max_wall_seconds > 0;
+    const double time_factor =
+        by_time ? std::pow(options.cooling.final_temperature / options.min_temperature,
+                           std::min(1.0, elapsed() / options.stop.max_wall_seconds))
+                : 1.0;
     executor.ParallelFor(k, [&](int r) {
       const auto t0 = Clock::now();
       ReplicaRun& run = runs[r];
       Model& model = replicas[r];
       const double base = ladder[level_of_replica[r]];
       for (int64_t i = 0; i < n; ++i) {
-        const double t =
-            cooled ? base * CoolingFactor(options.cooling, step + i) : base;
+        const double t = by_time ? base * time_factor
+                         : cooled ? base * CoolingFactor(options.cooling, step + i)
+                                  : base;
         if (Step(model, t, run.rng, &run.stats, rule)) {
           run.energy = model.Energy();
           if (run.energy < run.best_energy) {
@@ -240,7 +254,9 @@ TemperingResult<Model> RunTempering(std::vector<Model>& replicas,
 
     // Replica exchange between adjacent levels, at the temperatures the
     // replicas have just been sampling at.
-    const double factor = cooled ? CoolingFactor(options.cooling, step - 1) : 1.0;
+    const double factor = by_time  ? time_factor
+                          : cooled ? CoolingFactor(options.cooling, step - 1)
+                                   : 1.0;
     for (int l = static_cast<int>(round % 2 == 1 ? 0 : 1); l + 1 < k; l += 2) {
       const int a = replica_at_level[l], b = replica_at_level[l + 1];
       const double beta_lo = 1.0 / (ladder[l] * factor);
@@ -270,6 +286,7 @@ TemperingResult<Model> RunTempering(std::vector<Model>& replicas,
     global_best = std::min(global_best, round_best);
 
     const double coldest = ladder[0] * factor;
+    last_coldest = coldest;
     if (callback && round % options.progress_every_rounds == 0) {
       TemperingProgress progress{round,     step * k,
                                  global_best, coldest,
@@ -319,8 +336,7 @@ TemperingResult<Model> RunTempering(std::vector<Model>& replicas,
   summary.best_energy = runs[best].best_energy;
   summary.best_replica = best;
   summary.rounds = round;
-  summary.final_temperature =
-      ladder[0] * (cooled ? CoolingFactor(options.cooling, std::max<int64_t>(0, step - 1)) : 1.0);
+  summary.final_temperature = last_coldest;
   summary.final_ladder = ladder;
   summary.round_trips = round_trips.round_trips();
   for (int r = 0; r < k; ++r) {

@@ -49,6 +49,8 @@ class SketchCommand final : public Command {
                   "drawing of closed regions: do not look for open curves");
     flags.AddInt("chains", &chains_,
                  "parallel tempering replicas; -1: one per thread");
+    flags.AddDouble("hottest-ratio", &options_.hottest_ratio,
+                    "temperature of the hottest replica relative to the coldest (>= 1)");
     flags.AddBool("tangent-continuity", &options_.finalize.tangent_continuity,
                   "align the tangents of almost collinear successive curves");
     flags.AddDouble("stroke-width", &stroke_width_,
@@ -58,7 +60,7 @@ class SketchCommand final : public Command {
     flags.AddInt("max-proposals", &options_.max_proposals,
                  "stop the exploration after this many proposals; -1: cool to the end");
     flags.AddDouble("max-seconds", &options_.max_seconds,
-                    "stop the exploration after this many seconds; -1: none");
+                    "anneal in this many seconds (cooling follows the clock); -1: by proposals");
     flags.AddString("dump-initial", &dump_initial_,
                     "write the initial segments, with their ids, to this SVG");
     flags.AddString("constraints", &constraints_path_,

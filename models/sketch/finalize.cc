@@ -331,10 +331,10 @@ void AlignTangents(std::vector<Work>* works, double max_angle_deg) {
     for (double x : w2.w) weight += x;
     problem.AddResidualBlock(
         new ceres::AutoDiffCostFunction<CollinearResidual, 1, 2, 2, 2>(
-            new CollinearResidual(10 * std::sqrt(weight))),
+            new CollinearResidual(1000 * std::sqrt(weight))),
         nullptr, c1[s1 == 0 ? 1 : 2].data(), shared, c2[s2 == 0 ? 1 : 2].data());
     ceres::Solver::Options options;
-    options.max_num_iterations = 30;
+    options.max_num_iterations = 100;
     options.num_threads = 1;
     options.logging_type = ceres::SILENT;
     ceres::Solver::Summary summary;

@@ -26,7 +26,7 @@ struct FinalizeOptions {
   bool attach_t_junctions = true;
   // Align the tangents of successive curves closer than this to collinear.
   bool tangent_continuity = false;
-  double tangent_angle_deg = 20;
+  double tangent_angle_deg = 30;
   // Drop curves shorter than this (px); >= 0.
   double min_curve_length_px = 3;
 

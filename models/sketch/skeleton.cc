@@ -170,6 +170,56 @@ class BinaryGrid {
     }
   }
 
+  // Fills holes (4-connected background enclosed by the pixels) of at most
+  // `max_area` pixels. Thinning keeps every hole as a loop, and the masks
+  // thinned here (frontiers, self-contacts next to open ink) can enclose a
+  // pixel or two by accident; a real hole that small holds no ball.
+  void FillSmallHoles(int max_area) {
+    // 0: not seen, 1: in the search at hand, 2: part of a large background.
+    std::vector<uint8_t> state(on_.size(), 0);
+    std::vector<int> hole;
+    const int rows = rows_ + 2, cols = cols_ + 2;
+    const size_t num_pixels = pixels_.size();
+    for (size_t i = 0; i < num_pixels; ++i) {
+      for (int k = 0; k < 8; k += 2) {
+        const int q = pixels_[i] + ring_[k];
+        if (on_[q] || state[q]) continue;
+        // Breadth-first through the background, given up past max_area, at
+        // the border or on meeting a large background.
+        hole.assign(1, q);
+        state[q] = 1;
+        bool enclosed = true;
+        for (size_t head = 0; head < hole.size() && enclosed; ++head) {
+          const int r = hole[head];
+          const int x = r % cols, y = r / cols;
+          if (x == 0 || y == 0 || x + 1 == cols || y + 1 == rows ||
+              static_cast<int>(hole.size()) > max_area) {
+            enclosed = false;
+            break;
+          }
+          for (int j = 0; j < 8; j += 2) {
+            const int t = r + ring_[j];
+            if (on_[t] || state[t] == 1) continue;
+            if (state[t] == 2) {
+              enclosed = false;
+              break;
+            }
+            state[t] = 1;
+            hole.push_back(t);
+          }
+        }
+        for (int r : hole) {
+          if (enclosed) {
+            on_[r] = 1;
+            pixels_.push_back(r);
+          }
+          state[r] = enclosed ? 0 : 2;
+        }
+      }
+    }
+    std::sort(pixels_.begin(), pixels_.end());
+  }
+
   // Zhang & Suen (CACM 27(3), 1984) with the rule and stopping test of
   // cv::ximgproc::thinning(THINNING_ZHANGSUEN), whose result it reproduces
   // (tested) except at the image border, which ximgproc never thins. Only
@@ -334,9 +384,13 @@ class BinaryGrid {
   std::vector<int> pixels_;
 };
 
+// Holes up to this size are filled before thinning.
+constexpr int kMaxHoleAreaPx = 8;
+
 // One pixel wide, 8-connected centrelines of `mask`.
 cv::Mat Thin(const cv::Mat& mask) {
   BinaryGrid grid(mask);
+  grid.FillSmallHoles(kMaxHoleAreaPx);
   grid.ZhangSuen();
   grid.RemoveRedundantPixels();
   return grid.ToMat();
@@ -746,7 +800,7 @@ void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper, const TrappedBalls&
     if (!join && dist <= t_to + t_from + kJoinSlackPx) {
       join = true;
       cv::LineIterator it(ink.size(), from, to, 8);
-      ++it;  // the end itself is ink
+      ++it;  // from the pixel after the end
       for (int i = 1; i + 1 < it.count && join; ++i, ++it) {
         const cv::Point p = it.pos();
         if (opened[p.y * cols + p.x]) join = false;

@@ -223,11 +223,17 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
   pt.max_temperature = options.initial_temperature *
                        (options.num_chains > 1 ? options.hottest_ratio : 1.0);
   pt.proposals_per_round = options.proposals_per_round;
+  // Energies here are sums over hundreds of curves, so a fixed ladder is
+  // either too wide (no swap is ever accepted) or wasted; adapt it toward
+  // 30 % swap acceptance.
+  pt.adapt_ladder = options.num_chains > 1;
+  pt.adaptation_halflife_rounds = 50;
   pt.cooling.schedule = CoolingOptions::Schedule::kGeometric;
   pt.cooling.rate = std::pow(options.cooling_base, 1.0 / std::max(1, result.num_nodes));
   pt.cooling.final_temperature = options.final_temperature;
   pt.stop.max_proposals = options.max_proposals;
   pt.stop.max_wall_seconds = options.max_seconds;
+  pt.cool_by_wall_time = options.max_seconds > 0;
   pt.seed = options.seed;
   pt.image_id = options.image_id;
   std::vector<HypergraphModel> replicas(options.num_chains, HypergraphModel(problem, initial));

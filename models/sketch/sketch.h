@@ -46,10 +46,13 @@ struct SketchOptions {
   // Replicas of parallel tempering (1: the thesis' single chain); >= 1.
   int num_chains = 1;
   // Hottest replica's temperature as a multiple of the coldest's; >= 1.
-  double hottest_ratio = 8.0;
+  double hottest_ratio = 1.5;
   // Proposals of each replica between replica exchanges; >= 1.
-  int proposals_per_round = 2000;
-  // Optional budgets (-1: none): total proposals, wall seconds.
+  int proposals_per_round = 10000;
+  // Optional budgets (-1: none): total proposals; wall seconds of the
+  // exploration, over which the temperature then falls from
+  // initial_temperature to final_temperature (so a budgeted run still
+  // anneals completely; its result depends on the machine's speed).
   int64_t max_proposals = -1;
   double max_seconds = -1;
   uint64_t seed = 1;

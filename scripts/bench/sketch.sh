@@ -35,11 +35,12 @@ PY
 
 echo "| drawing | size | initial segments | parsimony 1 core (s) | curves | control points | potrace (s) | potrace curves | potrace control points |"
 echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
-for spec in "clean 1024 70 3 1 1" "thick 1024 40 10 1 2" "sketchy 1024 50 1 3 3"; do
+for spec in "clean 1024 70 3 1 1 1 14" "thick 1024 40 10 1 2 1 14" "sketchy 1024 50 1 3 3 1 14" "dense 1024 300 2 1 1 3 3"; do
   set -- $spec
-  name=$1; size=$2; curves=$3; thick=$4; strokes=$5; seed=$6
+  name=$1; size=$2; curves=$3; thick=$4; strokes=$5; seed=$6; pieces=$7; sep=$8
   png="$OUT/$name.png"
   $GEN "$png" --size "$size" --curves "$curves" --thickness "$thick" --strokes "$strokes" --seed "$seed" \
+    --pieces "$pieces" --separation "$sep" \
     --pbm "$OUT/$name.pbm" >/dev/null
   t0=$(now)
   $BIN sketch "$png" -o "$OUT/$name.svg" --report "$OUT/$name.json" --threads 1 --chains 1 --quiet
@@ -55,13 +56,25 @@ for spec in "clean 1024 70 3 1 1" "thick 1024 40 10 1 2" "sketchy 1024 50 1 3 3"
 done
 
 echo
-echo "Equal wall time: 1 chain on 1 thread vs 2 replicas on 2 threads (energy, lower is better)"
-png="$OUT/clean.png"
+echo "Equal wall time (--max-seconds: each run anneals over its budget): 1 chain on 1 thread vs"
+echo "2 replicas on 2 threads, best energy (lower is better), mean over seeds 1-3"
+echo
+echo "| budget | 1 chain | 2 replicas | replicas / chain | swap acceptance |"
+echo "| --- | --- | --- | --- | --- |"
+png="$OUT/dense.png"
 for budget in 1 2 4; do
-  $BIN sketch "$png" -o "$OUT/pt1.svg" --report "$OUT/pt1.json" --threads 1 --chains 1 --max-seconds $budget --quiet
-  $BIN sketch "$png" -o "$OUT/pt2.svg" --report "$OUT/pt2.json" --threads 2 --chains 2 --max-seconds $budget --quiet
-  python3 -c "
-import json
-a=json.load(open('$OUT/pt1.json'))['result']; b=json.load(open('$OUT/pt2.json'))['result']
-print('| %ss | 1 chain: %.3f (%d proposals) | 2 replicas: %.3f (%d proposals) |' % ($budget, a['energy']['total'], a['run']['proposals'], b['energy']['total'], b['run']['proposals']))"
+  for seed in 1 2 3; do
+    $BIN sketch "$png" -o "$OUT/pt1.svg" --report "$OUT/pt1_$seed.json" --threads 1 --chains 1 --max-seconds $budget --seed $seed --quiet
+    $BIN sketch "$png" -o "$OUT/pt2.svg" --report "$OUT/pt2_$seed.json" --threads 2 --chains 2 --max-seconds $budget --seed $seed --quiet
+  done
+  python3 - "$OUT" "$budget" <<'PY'
+import json, sys
+out, budget = sys.argv[1], sys.argv[2]
+one = [json.load(open(f"{out}/pt1_{s}.json"))["result"] for s in (1, 2, 3)]
+two = [json.load(open(f"{out}/pt2_{s}.json"))["result"] for s in (1, 2, 3)]
+e1 = sum(r["energy"]["total"] for r in one) / 3
+e2 = sum(r["energy"]["total"] for r in two) / 3
+swap = sum(r["run"]["swap_acceptance"][0] for r in two) / 3
+print(f"| {budget} s | {e1:.3f} | {e2:.3f} | {e2 / e1:.4f} | {swap:.2f} |")
+PY
 done

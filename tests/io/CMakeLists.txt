@@ -5,3 +5,4 @@ parsimony_add_test(NAME svg_test SOURCE svg_test.cc LABEL unit LIBS parsimony::i
 # Renders an SVG with rsvg-convert and compares it with an analytic raster.
 parsimony_add_test(NAME svg_render_test SOURCE svg_render_test.cc LABEL integration
                    LIBS parsimony::io TIMEOUT 60)
+parsimony_add_test(NAME constraints_test SOURCE constraints_test.cc LABEL unit LIBS parsimony::io)

@@ -18,13 +18,17 @@ int main(int argc, char** argv) {
   DrawingOptions clean;
   clean.seed = 11;
   clean.thickness = 3;
+  clean.num_curves = 14;
+  clean.max_pieces = 2;
   DrawingOptions thick;
   thick.seed = 12;
   thick.num_curves = 8;
   thick.thickness = 9;
   DrawingOptions sketchy;
   sketchy.seed = 13;
+  sketchy.num_curves = 12;
   sketchy.strokes_per_curve = 3;
+  sketchy.stroke_jitter = 1.2;
   sketchy.thickness = 1;
   const std::pair<const char*, DrawingOptions> examples[] = {
       {"clean_lines.png", clean}, {"thick_lines.png", thick}, {"sketchy_lines.png", sketchy}};

@@ -321,7 +321,7 @@ TEST(BuildGraphTest, DrawnPlusTeeAndCircle) {
 TEST(BuildGraphTest, GeneratedDrawingsAreConsistent) {
   for (double thickness : {2.0, 8.0}) {
     for (int strokes : {1, 3}) {
-      for (uint64_t seed : {1, 2}) {
+      for (uint64_t seed : {1, 5}) {  // 5 once made a one-pixel hole
         SCOPED_TRACE(::testing::Message() << "thickness " << thickness << " strokes "
                                           << strokes << " seed " << seed);
         parsimony::testing::DrawingOptions o;

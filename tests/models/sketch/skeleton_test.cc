@@ -446,6 +446,14 @@ TEST(SkeletonTest, SameInputSameOutput) {
   EXPECT_EQ(cv::norm(a->skeleton, b->skeleton, cv::NORM_INF), 0);
   EXPECT_EQ(cv::norm(a->thickness, b->thickness, cv::NORM_INF), 0);
   EXPECT_EQ(cv::norm(a->regions, b->regions, cv::NORM_INF), 0);
+  // OpenCV's own threads (labelling, morphology) change nothing.
+  const int threads = cv::getNumThreads();
+  cv::setNumThreads(1);
+  StatusOr<Skeleton> one = ExtractSkeleton(d.image, SkeletonOptions());
+  cv::setNumThreads(threads);
+  ASSERT_TRUE(one.ok());
+  EXPECT_EQ(cv::norm(a->skeleton, one->skeleton, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(a->regions, one->regions, cv::NORM_INF), 0);
   // An ROI of a larger image (not continuous) gives the same result.
   cv::Mat big(d.image.rows + 10, d.image.cols + 20, CV_8UC1, cv::Scalar(255));
   d.image.copyTo(big(cv::Rect(5, 3, d.image.cols, d.image.rows)));

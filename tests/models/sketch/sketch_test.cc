@@ -151,3 +151,59 @@ TEST(SketchTest, SameSeedSameCurves) {
 
 }  // namespace
 }  // namespace parsimony::models::sketch
+
+namespace parsimony::models::sketch {
+namespace {
+
+// Angle in degrees between the tangents of curves that share an end point,
+// for every such pair; the curves' ends must coincide (shared control point).
+std::vector<double> JointAngles(const std::vector<FinalCurve>& curves) {
+  std::vector<double> angles;
+  auto tangent_at = [](const Bezier& b, bool at_start) {
+    const auto& p = b.control_points();
+    return at_start ? Vec2(p[1] - p[0]) : Vec2(p[p.size() - 1] - p[p.size() - 2]);
+  };
+  for (size_t i = 0; i < curves.size(); ++i) {
+    for (size_t j = i + 1; j < curves.size(); ++j) {
+      for (int ei = 0; ei < 2; ++ei) {
+        for (int ej = 0; ej < 2; ++ej) {
+          const Bezier& a = curves[i].curve;
+          const Bezier& b = curves[j].curve;
+          const Vec2 pa = ei == 0 ? a.front() : a.back();
+          const Vec2 pb = ej == 0 ? b.front() : b.back();
+          if ((pa - pb).norm() > 1e-6) continue;
+          // Leaving the joint along each curve: opposite directions if smooth.
+          const Vec2 ta = ei == 0 ? tangent_at(a, true) : Vec2(-tangent_at(a, false));
+          const Vec2 tb = ej == 0 ? tangent_at(b, true) : Vec2(-tangent_at(b, false));
+          const double c = std::clamp(-ta.normalized().dot(tb.normalized()), -1.0, 1.0);
+          angles.push_back(std::acos(c) * 180 / M_PI);
+        }
+      }
+    }
+  }
+  return angles;
+}
+
+TEST(SketchTest, TangentContinuityAlignsAlmostCollinearCurves) {
+  // An S of two cubics with a common tangent at the joint: no single cubic
+  // follows it, so two curves meet there, and should meet smoothly.
+  cv::Mat image(300, 400, CV_8UC1, cv::Scalar(255));
+  const Bezier first({Vec2(30, 150), Vec2(80, 20), Vec2(160, 20), Vec2(200, 150)});
+  const Bezier second({Vec2(200, 150), Vec2(240, 280), Vec2(320, 280), Vec2(370, 150)});
+  parsimony::testing::DrawCurve(first, 3, cv::Scalar(0), &image);
+  parsimony::testing::DrawCurve(second, 3, cv::Scalar(0), &image);
+  SketchOptions o;
+  o.energy.lambda = 0.3;
+  o.finalize.tangent_continuity = true;
+  auto smooth = Vectorize(image, {}, o);
+  ASSERT_TRUE(smooth.ok()) << smooth.status().ToString();
+  const std::vector<double> angles = JointAngles(smooth->curves);
+  ASSERT_FALSE(angles.empty()) << smooth->curves.size() << " curves, none sharing an end";
+  for (double a : angles) EXPECT_LT(a, 1.0);
+  std::vector<Bezier> out;
+  for (const auto& c : smooth->curves) out.push_back(c.curve);
+  EXPECT_LT(parsimony::testing::CompareNetworks({first, second}, out).mean_px, 0.8);
+}
+
+}  // namespace
+}  // namespace parsimony::models::sketch
