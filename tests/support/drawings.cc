@@ -199,9 +199,15 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
     d.junctions.insert(d.junctions.end(), found.begin(), found.end());
   }
   for (const Bezier& curve : d.curves) {
-    for (int s = 0; s < o.strokes_per_curve; ++s) {
+    int strokes = o.strokes_per_curve;
+    if (o.min_strokes_per_curve > 0 && o.strokes_per_curve > o.min_strokes_per_curve) {
+      strokes = o.min_strokes_per_curve +
+                static_cast<int>(rng.UniformInt(
+                    uint64_t(o.strokes_per_curve - o.min_strokes_per_curve + 1)));
+    }
+    for (int s = 0; s < strokes; ++s) {
       Bezier stroke = curve;
-      if (o.strokes_per_curve > 1) {
+      if (strokes > 1) {
         for (Vec2& p : stroke.mutable_control_points()) {
           p += o.stroke_jitter * Vec2(rng.Normal(), rng.Normal());
         }

@@ -24,8 +24,11 @@ struct DrawingOptions {
   double t_junction_fraction = 0.3;
   // Stroke width in pixels.
   double thickness = 2.0;
-  // Each curve drawn as this many jittered strokes (1: clean).
+  // Each curve drawn as this many jittered strokes (1: clean); with
+  // min_strokes_per_curve > 0, a number drawn per curve in
+  // [min_strokes_per_curve, strokes_per_curve].
   int strokes_per_curve = 1;
+  int min_strokes_per_curve = 0;
   // Jitter of the strokes' control points, pixels.
   double stroke_jitter = 1.5;
   // Distance of curve ends from the image border, pixels.

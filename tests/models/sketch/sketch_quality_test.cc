@@ -69,8 +69,10 @@ TEST_P(ThicknessTest, AccurateAtEveryThickness) {
 INSTANTIATE_TEST_SUITE_P(Fig412, ThicknessTest, ::testing::Values(1, 2, 4, 8, 12, 16, 24));
 
 TEST(SketchQualityTest, SketchyStrokes) {
+  // Each curve drawn as 2 to 5 jittered, overlapping strokes (Fig. 4.10).
   DrawingOptions o = Base(41);
-  o.strokes_per_curve = 3;
+  o.min_strokes_per_curve = 2;
+  o.strokes_per_curve = 5;
   o.stroke_jitter = 1.2;
   o.thickness = 1;
   const Drawing d = GenerateDrawing(o);
