@@ -50,7 +50,9 @@ class SketchCommand final : public Command {
     flags.AddInt("chains", &chains_,
                  "parallel tempering replicas; -1: one per thread");
     flags.AddDouble("hottest-ratio", &options_.hottest_ratio,
-                    "temperature of the hottest replica relative to the coldest (>= 1)");
+                    "initial temperature of the hottest replica relative to the coldest (>= 1)");
+    flags.AddDouble("swap-target", &options_.target_swap_acceptance,
+                    "the replicas' ladder adapts toward this swap acceptance, in (0, 1)");
     flags.AddBool("tangent-continuity", &options_.finalize.tangent_continuity,
                   "align the tangents of almost collinear successive curves");
     flags.AddDouble("stroke-width", &stroke_width_,

@@ -112,6 +112,9 @@ Status SketchOptions::Check() const {
     err << "SketchOptions.num_chains = " << num_chains << " must be >= 1";
   } else if (!(hottest_ratio >= 1)) {
     err << "SketchOptions.hottest_ratio = " << hottest_ratio << " must be >= 1";
+  } else if (!(target_swap_acceptance > 0 && target_swap_acceptance < 1)) {
+    err << "SketchOptions.target_swap_acceptance = " << target_swap_acceptance
+        << " must be in (0, 1)";
   } else if (proposals_per_round < 1) {
     err << "SketchOptions.proposals_per_round = " << proposals_per_round << " must be >= 1";
   } else if (max_proposals < -1) {
@@ -224,10 +227,10 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
                        (options.num_chains > 1 ? options.hottest_ratio : 1.0);
   pt.proposals_per_round = options.proposals_per_round;
   // Energies here are sums over hundreds of curves, so a fixed ladder is
-  // either too wide (no swap is ever accepted) or wasted; adapt it toward
-  // 30 % swap acceptance.
+  // either too wide (no swap is ever accepted) or wasted: adapt it.
   pt.adapt_ladder = options.num_chains > 1;
   pt.adaptation_halflife_rounds = 50;
+  pt.target_swap_acceptance = options.target_swap_acceptance;
   pt.cooling.schedule = CoolingOptions::Schedule::kGeometric;
   pt.cooling.rate = std::pow(options.cooling_base, 1.0 / std::max(1, result.num_nodes));
   pt.cooling.final_temperature = options.final_temperature;

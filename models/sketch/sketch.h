@@ -47,6 +47,10 @@ struct SketchOptions {
   int num_chains = 1;
   // Hottest replica's temperature as a multiple of the coldest's; >= 1.
   double hottest_ratio = 1.5;
+  // The ladder adapts toward this swap acceptance between neighbours, in
+  // (0, 1). High: close temperatures, so every replica anneals almost
+  // fully and the best of K is kept; low: hot replicas that explore.
+  double target_swap_acceptance = 0.7;
   // Proposals of each replica between replica exchanges; >= 1.
   int proposals_per_round = 10000;
   // Optional budgets (-1: none): total proposals; wall seconds of the
