@@ -71,20 +71,31 @@ StatusOr<std::vector<BatchItem>> PlanBatch(const BatchOptions& options) {
       found.emplace_back(in, fs::path(in).filename().string());
     }
   }
-  std::vector<BatchItem> items;
-  std::map<std::string, std::string> by_stem;
+  // Output stems: the relative path without its extension, or with it when
+  // two inputs differ only by extension (scan.png and scan.jpg give
+  // scan.png.svg and scan.jpg.svg), so that every input has its own output.
+  std::vector<std::pair<std::string, std::string>> unique;  // input, relative
   std::set<std::string> seen;
   for (const auto& [input, relative] : found) {
     const std::string canonical = fs::weakly_canonical(input).string();
-    if (!seen.insert(canonical).second) continue;  // listed twice
-    const std::string stem =
-        (fs::path(options.output_dir) / fs::path(relative).replace_extension())
-            .string();
+    if (seen.insert(canonical).second) unique.emplace_back(input, relative);
+  }
+  std::map<std::string, int> stem_count;
+  auto stem_of = [&](const std::string& relative, bool keep_extension) {
+    fs::path rel(relative);
+    if (!keep_extension) rel.replace_extension();
+    return (fs::path(options.output_dir) / rel).string();
+  };
+  for (const auto& entry : unique) ++stem_count[stem_of(entry.second, false)];
+  std::vector<BatchItem> items;
+  std::map<std::string, std::string> by_stem;
+  for (const auto& [input, relative] : unique) {
+    const bool clash = stem_count[stem_of(relative, false)] > 1;
+    const std::string stem = stem_of(relative, clash);
     auto [it, inserted] = by_stem.emplace(stem, input);
     if (!inserted) {
-      return InvalidArgument("batch inputs \"" + it->second + "\" and \"" +
-                             input + "\" would both write " + stem +
-                             options.output_extension +
+      return InvalidArgument("batch inputs \"" + it->second + "\" and \"" + input +
+                             "\" would both write " + stem + options.output_extension +
                              ": rename one or run them in separate batches");
     }
     items.push_back({input, stem});

@@ -47,8 +47,10 @@ struct BatchItem {
 
 // Expands directories, sorts, removes duplicates and maps each input to its
 // output stem: a file given by name keeps its base name; a file found in a
-// directory keeps its path relative to that directory. Two inputs that would
-// write the same output are an error that names both.
+// directory keeps its path relative to that directory; inputs that differ
+// only by extension keep it (a.png -> a.png.svg, a.jpg -> a.jpg.svg). Two
+// inputs that would still write the same output (same name in two
+// directories given by file name) are an error that names both.
 StatusOr<std::vector<BatchItem>> PlanBatch(const BatchOptions& options);
 
 // Reads SLURM_ARRAY_TASK_ID, SLURM_ARRAY_TASK_MIN and SLURM_ARRAY_TASK_COUNT

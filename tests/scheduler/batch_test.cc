@@ -64,6 +64,23 @@ TEST(BatchTest, TwoInputsWritingOneOutputIsAnError) {
   EXPECT_NE(plan.status().message().find("would both write"), std::string::npos);
 }
 
+TEST(BatchTest, InputsDifferingOnlyByExtensionKeepIt) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("in"));
+  dir.Write("in/scan.png", "1");
+  dir.Write("in/scan.jpg", "2");
+  dir.Write("in/other.png", "3");
+  BatchOptions o;
+  o.inputs = {dir.File("in")};
+  o.output_dir = dir.File("out");
+  const auto plan = PlanBatch(o);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  std::set<std::string> stems;
+  for (const auto& item : *plan) stems.insert(item.output_stem);
+  EXPECT_EQ(stems, (std::set<std::string>{dir.File("out/other"), dir.File("out/scan.jpg"),
+                                          dir.File("out/scan.png")}));
+}
+
 TEST(BatchTest, ShardParsing) {
   int i = -1, n = -1;
   EXPECT_TRUE(ParseShard("2/5", &i, &n).ok());
