@@ -1,6 +1,7 @@
 # One folder per model; each model's sources are listed here. Models see
 # images as cv::Mat and return engine geometry: no files, no threads.
 add_library(parsimony_models STATIC
+  dpp/image_stats.cc
   sketch/finalize.cc
   sketch/fit.cc
   sketch/graph.cc

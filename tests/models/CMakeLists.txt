@@ -1,1 +1,2 @@
 add_subdirectory(sketch)
+add_subdirectory(dpp)
