@@ -14,6 +14,8 @@ COMMAND=${1:?command (sketch, check)}
 INPUT=${2:?input directory}
 OUTPUT=${3:?output directory}
 shift 3
-BIN=${PARSIMONY_BIN:-$(dirname "$0")/../../build/scheduler/parsimony}
+# Slurm runs a spooled copy of this script: find the binary from the
+# submission directory (the repository root), or set PARSIMONY_BIN.
+BIN=${PARSIMONY_BIN:-${SLURM_SUBMIT_DIR:-.}/build/scheduler/parsimony}
 exec "$BIN" batch "$COMMAND" "$INPUT" -o "$OUTPUT" --shard auto \
   --threads "${SLURM_CPUS_PER_TASK:-1}" --quiet "$@"
