@@ -46,9 +46,13 @@ Status BatchOptions::Check() const {
 StatusOr<std::vector<BatchItem>> PlanBatch(const BatchOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   std::vector<std::pair<std::string, std::string>> found;  // input, relative
+  const fs::path output_dir = fs::weakly_canonical(options.output_dir);
   for (const std::string& in : options.inputs) {
     std::error_code ec;
     const fs::file_status st = fs::status(in, ec);
+    if (ec && ec != std::errc::no_such_file_or_directory) {
+      return FailedPrecondition("cannot read batch input \"" + in + "\": " + ec.message());
+    }
     if (ec || !fs::exists(st)) {
       return NotFound("batch input \"" + in + "\" does not exist");
     }
@@ -56,6 +60,11 @@ StatusOr<std::vector<BatchItem>> PlanBatch(const BatchOptions& options) {
       std::vector<std::pair<std::string, std::string>> here;
       for (auto it = fs::recursive_directory_iterator(in, ec);
            !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
+        // Never read the batch's own outputs back as inputs.
+        if (it->is_directory() && fs::weakly_canonical(it->path()) == output_dir) {
+          it.disable_recursion_pending();
+          continue;
+        }
         if (it->is_regular_file() && HasImageExtension(it->path())) {
           here.emplace_back(it->path().string(),
                             fs::relative(it->path(), in).string());
@@ -97,6 +106,13 @@ StatusOr<std::vector<BatchItem>> PlanBatch(const BatchOptions& options) {
       return InvalidArgument("batch inputs \"" + it->second + "\" and \"" + input +
                              "\" would both write " + stem + options.output_extension +
                              ": rename one or run them in separate batches");
+    }
+    // An output that is an input would destroy it (`batch check dir -o dir`).
+    for (const std::string& ext : {options.output_extension, std::string(".json")}) {
+      if (seen.count(fs::weakly_canonical(stem + ext).string())) {
+        return InvalidArgument("batch output " + stem + ext + " would overwrite input \"" + input +
+                               "\": choose an output directory (-o) apart from the inputs");
+      }
     }
     items.push_back({input, stem});
   }
@@ -235,7 +251,9 @@ StatusOr<BatchSummary> RunBatch(
   for (size_t i = 0; i < plan->size(); ++i) {
     const BatchItem& item = (*plan)[i];
     if (const nlohmann::json* done = journal->Find(item.input)) {
-      const bool failed = done->value("status", "") != "ok";
+      const bool failed =
+          !(done->contains("status") && (*done)["status"].is_string() &&
+            (*done)["status"].get<std::string>() == "ok");
       if (!failed || !options.retry_failed) {
         ++summary.skipped;
         continue;

@@ -147,7 +147,13 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
   ctx.output = common.output;
   ctx.image_id = ImageIdOf(fs::path(ctx.input).filename().string());
   const auto t0 = std::chrono::steady_clock::now();
-  StatusOr<nlohmann::json> result = command->Run(ctx);
+  StatusOr<nlohmann::json> result = [&]() -> StatusOr<nlohmann::json> {
+    try {
+      return command->Run(ctx);
+    } catch (const std::exception& e) {
+      return Internal(std::string("unexpected error: ") + e.what());
+    }
+  }();
   progress.Finish();
   const double seconds = SecondsSince(t0);
   const nlohmann::json empty = nlohmann::json::object();

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <map>
+#include <thread>
 
 #include "io/constraints.h"
 #include "io/image.h"
@@ -48,7 +49,8 @@ class SketchCommand final : public Command {
     flags.AddBool("no-open-curves", &no_open_curves_,
                   "drawing of closed regions: do not look for open curves");
     flags.AddInt("chains", &chains_,
-                 "parallel tempering replicas; -1: one per thread");
+                 "parallel tempering replicas; -1: one per core of this machine (not per "
+                 "--threads, so the result does not depend on the thread count)");
     flags.AddDouble("hottest-ratio", &options_.hottest_ratio,
                     "initial temperature of the hottest replica relative to the coldest (>= 1)");
     flags.AddDouble("swap-target", &options_.target_swap_acceptance,
@@ -75,7 +77,7 @@ class SketchCommand final : public Command {
     PARSIMONY_RETURN_IF_ERROR(o.Check());
     if (chains_ != -1 && chains_ < 1) {
       return InvalidArgument("option --chains = " + std::to_string(chains_) +
-                             " must be -1 (one per thread) or >= 1");
+                             " must be -1 (one per core) or >= 1");
     }
     if (stroke_width_ != -1 && !(stroke_width_ > 0)) {
       return InvalidArgument("option --stroke-width must be -1 (median thickness) or > 0");
@@ -99,7 +101,10 @@ class SketchCommand final : public Command {
 
     sk::SketchOptions options = options_;
     options.skeleton.open_curves = !no_open_curves_;
-    options.num_chains = chains_ == -1 ? ctx.num_threads : chains_;
+    // The replica count shapes the result, the thread count must not: the
+    // default follows the machine's cores, never --threads or OMP_NUM_THREADS.
+    options.num_chains =
+        chains_ == -1 ? std::max(1u, std::thread::hardware_concurrency()) : chains_;
     options.seed = ctx.seed;
     options.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);

@@ -235,7 +235,6 @@ void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
       }
     }
     cost(0.5 * (lo + hi), true);
-    if (getenv("PARSIMONY_DEBUG_T")) fprintf(stderr, "T node %d (%.1f,%.1f) host %d t0 %.3f t %.3f -> (%.1f,%.1f) movable %zu\n", v, graph.nodes[v].position.x(), graph.nodes[v].position.y(), it->second.front(), t0, 0.5*(lo+hi), host.Eval(0.5*(lo+hi)).x(), host.Eval(0.5*(lo+hi)).y(), movable.size());
   }
 }
 

@@ -150,6 +150,14 @@ void HypergraphModel::RemoveHyperedge(int id) {
 
 double HypergraphModel::DegreeProbability(const std::array<double, 4>& mse,
                                           int degree) const {
+  return std::exp(LogDegreeProbability(mse, degree));
+}
+
+double HypergraphModel::LogDegreeProbability(const std::array<double, 4>& mse,
+                                             int degree) const {
+  // Log-softmax, shifted by the minimum: (1 - λ) mse / τ easily exceeds the
+  // range of exp(), and a probability that underflows to 0 would make a
+  // proposal ratio -inf or NaN.
   const double tau = problem_->energy.degree_proposal_temperature;
   double e[4], lo = 1e300;
   for (int d = 1; d <= 3; ++d) {
@@ -158,18 +166,17 @@ double HypergraphModel::DegreeProbability(const std::array<double, 4>& mse,
   }
   double z = 0;
   for (int d = 1; d <= 3; ++d) z += std::exp(-(e[d] - lo) / tau);
-  return std::exp(-(e[degree] - lo) / tau) / z;
+  return -(e[degree] - lo) / tau - std::log(z);
 }
 
 int HypergraphModel::DrawDegree(const std::array<double, 4>& mse, Rng& rng,
-                                double* prob) const {
+                                double* log_prob) const {
   const double u = rng.Uniform();
   double acc = 0;
   for (int d = 1; d <= 3; ++d) {
-    const double p = DegreeProbability(mse, d);
-    acc += p;
+    acc += DegreeProbability(mse, d);
     if (u < acc || d == 3) {
-      *prob = p;
+      *log_prob = LogDegreeProbability(mse, d);
       return d;
     }
   }
@@ -307,15 +314,15 @@ Proposal HypergraphModel::ProposeMerge(Rng& rng) {
   merged.edges = std::move(a);
   std::array<double, 4> mse;
   FitErrorsAllDegrees(merged.edges, problem_->moments, &mse);
-  double q_degree = 1;
-  merged.degree = DrawDegree(mse, rng, &q_degree);
+  double log_q_degree = 0;
+  merged.degree = DrawDegree(mse, rng, &log_q_degree);
   if (!SatisfiesConstraints({id, id2}, {merged})) return Infeasible(kMerge);
 
   const int len = static_cast<int>(merged.edges.size());
-  const double log_forward = std::log(q_degree) - std::log(double(num)) - std::log(double(k - 1));
+  const double log_forward = log_q_degree - std::log(double(num)) - std::log(double(k - 1));
   const double log_reverse = -std::log(double(num - 1)) - std::log(double(len - 1)) +
-                             std::log(DegreeProbability(s.mse, s.h.degree)) +
-                             std::log(DegreeProbability(s2.mse, s2.h.degree));
+                             LogDegreeProbability(s.mse, s.h.degree) +
+                             LogDegreeProbability(s2.mse, s2.h.degree);
   Proposal p;
   p.move = kMerge;
   p.log_proposal_ratio = log_reverse - log_forward;
@@ -337,16 +344,16 @@ Proposal HypergraphModel::ProposeSplit(Rng& rng) {
   std::array<double, 4> mse1, mse2;
   FitErrorsAllDegrees(h1.edges, problem_->moments, &mse1);
   FitErrorsAllDegrees(h2.edges, problem_->moments, &mse2);
-  double q1 = 1, q2 = 1;
-  h1.degree = DrawDegree(mse1, rng, &q1);
-  h2.degree = DrawDegree(mse2, rng, &q2);
+  double log_q1 = 0, log_q2 = 0;
+  h1.degree = DrawDegree(mse1, rng, &log_q1);
+  h2.degree = DrawDegree(mse2, rng, &log_q2);
   if (!SatisfiesConstraints({id}, {h1, h2})) return Infeasible(kSplit);
   int v_start, v;
   ComputeEnds(h1, &v_start, &v);
   const int k_after = EndsAt(v) + 2;
   const double log_forward = -std::log(double(num)) - std::log(double(len - 1)) +
-                             std::log(q1) + std::log(q2);
-  const double log_reverse = std::log(DegreeProbability(s.mse, s.h.degree)) -
+                             log_q1 + log_q2;
+  const double log_reverse = LogDegreeProbability(s.mse, s.h.degree) -
                              std::log(double(num + 1)) - std::log(double(k_after - 1));
   Proposal p;
   p.move = kSplit;
@@ -429,14 +436,14 @@ Proposal HypergraphModel::ProposeDuplicate(Rng& rng) {
   h.edges = {{e, false}};
   std::array<double, 4> mse;
   FitErrorsAllDegrees(h.edges, problem_->moments, &mse);
-  double q_degree = 1;
-  h.degree = DrawDegree(mse, rng, &q_degree);
+  double log_q_degree = 0;
+  h.degree = DrawDegree(mse, rng, &log_q_degree);
   if (!SatisfiesConstraints({}, {h})) return Infeasible(kOverlap);
   const int num = static_cast<int>(active_.size());
   Proposal p;
   p.move = kOverlap;
   // Forward: 1/2 * 1/E * q(d); reverse (delete it): 1/(H + 1).
-  p.log_proposal_ratio = -std::log(double(num + 1)) + std::log(2.0 * num_edges) - std::log(q_degree);
+  p.log_proposal_ratio = -std::log(double(num + 1)) + std::log(2.0 * num_edges) - log_q_degree;
   p.delta_energy = Apply({}, {std::move(h)}, {mse});
   return p;
 }
@@ -458,7 +465,7 @@ Proposal HypergraphModel::ProposeDissociation(Rng& rng) {
     const int num_edges = static_cast<int>(problem_->graph->edges.size());
     Proposal p;
     p.move = kDissociate;
-    p.log_proposal_ratio = std::log(DegreeProbability(s.mse, s.h.degree)) -
+    p.log_proposal_ratio = LogDegreeProbability(s.mse, s.h.degree) -
                            std::log(2.0 * num_edges) + std::log(double(num));
     p.delta_energy = Apply({id}, {}, {});
     return p;

@@ -127,10 +127,11 @@ class HypergraphModel {
   int AddHyperedge(HyperEdge h, const std::array<double, 4>& mse);
   void RemoveHyperedge(int id);
   void ComputeEnds(const HyperEdge& h, int* start, int* end) const;
-  // Softmax over degrees of the energies; returns the drawn degree and its
-  // probability.
-  int DrawDegree(const std::array<double, 4>& mse, Rng& rng, double* prob) const;
+  // Softmax over degrees of the energies; returns the drawn degree and the
+  // log of its probability.
+  int DrawDegree(const std::array<double, 4>& mse, Rng& rng, double* log_prob) const;
   double DegreeProbability(const std::array<double, 4>& mse, int degree) const;
+  double LogDegreeProbability(const std::array<double, 4>& mse, int degree) const;
   bool ContainsEdge(const HyperEdge& h, int edge) const;
   bool SatisfiesConstraints(const std::vector<int>& removed,
                             const std::vector<HyperEdge>& added) const;

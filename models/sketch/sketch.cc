@@ -119,6 +119,8 @@ Status SketchOptions::Check() const {
     err << "SketchOptions.proposals_per_round = " << proposals_per_round << " must be >= 1";
   } else if (max_proposals < -1) {
     err << "SketchOptions.max_proposals = " << max_proposals << " must be -1 or >= 0";
+  } else if (!(max_seconds == -1 || max_seconds > 0)) {
+    err << "SketchOptions.max_seconds = " << max_seconds << " must be -1 (none) or > 0";
   } else {
     return Status::Ok();
   }

@@ -128,6 +128,15 @@ TEST(CliTest, CheckWritesNormalizedImageAndReportWithOptionsUsed) {
   EXPECT_EQ(report["options"]["seed"], 1);
 }
 
+TEST(CliTest, BatchRefusesToOverwriteItsInputs) {
+  TempDir dir;
+  WriteDrawing(dir, "in/a.png", 3);
+  const Outcome o = RunParsimony("batch check " + dir.File("in") + " -o " + dir.File("in"));
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("overwrite"), std::string::npos) << o.err;
+  EXPECT_EQ(Lines(o.err), 1);
+}
+
 TEST(CliTest, PixelLimitIsAnOption) {
   TempDir dir;
   const std::string in = WriteDrawing(dir, "d.png", 2);
@@ -300,7 +309,8 @@ TEST(CliSketchTest, SameSeedSameSvgForOneAndTwoThreads) {
   std::string svgs[2];
   for (int threads = 1; threads <= 2; ++threads) {
     const std::string out = dir.File("t" + std::to_string(threads) + ".svg");
-    const Outcome o = RunParsimony("sketch " + in + " -o " + out + " --chains 2 --quiet",
+    // Default --chains and --threads: only OMP_NUM_THREADS differs.
+    const Outcome o = RunParsimony("sketch " + in + " -o " + out + " --quiet",
                                    "OMP_NUM_THREADS=" + std::to_string(threads));
     ASSERT_EQ(o.code, 0) << o.err;
     std::ifstream f(out);

@@ -35,6 +35,9 @@ TEST(SketchTest, DefaultsAreValidAndBadOptionsNamed) {
   o = SketchOptions();
   o.num_chains = 0;
   EXPECT_NE(o.Check().message().find("num_chains"), std::string::npos);
+  o = SketchOptions();
+  o.max_seconds = -2;
+  EXPECT_NE(o.Check().message().find("max_seconds"), std::string::npos);
 }
 
 TEST(SketchTest, BlankPageGivesNoCurvesAndAWarning) {
