@@ -40,7 +40,8 @@
 namespace parsimony {
 
 struct StopOptions {
-  // Total proposals over all replicas; -1: unlimited.
+  // Total proposals over all replicas, rounded up to a multiple of the
+  // replica count; -1: unlimited.
   int64_t max_proposals = -1;
   // Wall-clock budget in seconds; -1: unlimited. Cuts determinism.
   double max_wall_seconds = -1;
@@ -213,10 +214,12 @@ TemperingResult<Model> RunTempering(std::vector<Model>& replicas,
   };
 
   while (true) {
-    // Size this round so that a proposal budget is met exactly.
+    // Size this round so that a proposal budget is met: every replica makes
+    // the same number of proposals, so the budget is rounded up to a
+    // multiple of K (a budget below K still runs one proposal each).
     int64_t n = options.proposals_per_round;
     if (options.stop.max_proposals >= 0) {
-      n = std::min<int64_t>(n, (options.stop.max_proposals - step * k) / k);
+      n = std::min<int64_t>(n, (options.stop.max_proposals - step * k + k - 1) / k);
     }
     if (n <= 0) {
       summary.termination = Termination::kBudgetExhausted;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <ceres/ceres.h>
@@ -27,6 +28,8 @@ struct Work {
   bool dropped = false;
   Bezier curve;
   std::vector<int> segments;
+  // Nodes where consecutive segments meet, in order (segments.size() - 1).
+  std::vector<int> joints;
 };
 
 void Gather(const TopoGraph& graph, const HyperEdge& h, double max_thickness, Work* w) {
@@ -41,6 +44,13 @@ void Gather(const TopoGraph& graph, const HyperEdge& h, double max_thickness, Wo
       w->w.push_back(PixelWeight(e.pixels.thickness[idx], max_thickness) * trim[idx]);
     }
     w->segments.push_back(h.edges[i].edge);
+    if (i > 0) {
+      // From the orientation, not by matching ends: two segments between
+      // the same two nodes share both.
+      const OrientedEdge& prev = h.edges[i - 1];
+      w->joints.push_back(prev.reversed ? graph.edges[prev.edge].from
+                                        : graph.edges[prev.edge].to);
+    }
   }
   const OrientedEdge& f = h.edges.front();
   const OrientedEdge& b = h.edges.back();
@@ -183,18 +193,7 @@ void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
   for (size_t h = 0; h < works->size(); ++h) {
     const Work& w = (*works)[h];
     if (w.dropped) continue;
-    // Interior nodes: where consecutive segments meet.
-    for (size_t i = 1; i < w.segments.size(); ++i) {
-      const auto& prev = graph.edges[w.segments[i - 1]];
-      const auto& next = graph.edges[w.segments[i]];
-      int shared = -1;
-      for (int a : {prev.from, prev.to}) {
-        for (int b : {next.from, next.to}) {
-          if (a == b) shared = a;
-        }
-      }
-      if (shared >= 0) passing[shared].push_back(static_cast<int>(h));
-    }
+    for (int joint : w.joints) passing[joint].push_back(static_cast<int>(h));
   }
   for (const auto& [v, list] : ends) {
     auto it = passing.find(v);
@@ -285,9 +284,14 @@ void AlignTangents(std::vector<Work>* works, double max_angle_deg) {
     ends[w.start_node].push_back({static_cast<int>(h), 0});
     ends[w.end_node].push_back({static_cast<int>(h), 1});
   }
+  // Ends put on a passing curve (T-junctions) stay there.
+  std::set<int> joints;
+  for (const Work& w : *works) {
+    if (!w.dropped) joints.insert(w.joints.begin(), w.joints.end());
+  }
   const double cos_limit = std::cos(max_angle_deg * M_PI / 180);
   for (const auto& [v, list] : ends) {
-    if (list.size() != 2) continue;
+    if (list.size() != 2 || joints.count(v)) continue;
     const auto [h1, e1] = list[0];
     const auto [h2, e2] = list[1];
     if (h1 == h2) continue;
