@@ -2,6 +2,7 @@
 # atomic writes. Depends on engine only; the models never include io/.
 add_library(parsimony_io STATIC
   constraints.cc
+  dpp_format.cc
   file_util.cc
   image.cc
   json_report.cc

@@ -1,6 +1,7 @@
 # One folder per model; each model's sources are listed here. Models see
 # images as cv::Mat and return engine geometry: no files, no threads.
 add_library(parsimony_models STATIC
+  dpp/compression.cc
   dpp/image_stats.cc
   sketch/finalize.cc
   sketch/fit.cc
@@ -13,4 +14,4 @@ add_library(parsimony_models STATIC
 add_library(parsimony::models ALIAS parsimony_models)
 target_include_directories(parsimony_models PUBLIC ${PARSIMONY_ROOT})
 target_link_libraries(parsimony_models PUBLIC
-  parsimony::engine ${OpenCV_LIBS} Ceres::ceres)
+  parsimony::engine ${OpenCV_LIBS} Ceres::ceres CGAL::CGAL)

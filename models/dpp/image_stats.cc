@@ -17,6 +17,9 @@ PixelSums& PixelSums::operator+=(const PixelSums& o) {
   }
   sum_px += o.sum_px;
   sum_py += o.sum_py;
+  sum_pxx += o.sum_pxx;
+  sum_pxy += o.sum_pxy;
+  sum_pyy += o.sum_pyy;
   return *this;
 }
 
@@ -63,6 +66,11 @@ void ImageStats::AddSpan(int y, int x0, int x1, PixelSums* s) const {
   const double sum_x = 0.5 * (static_cast<double>(x1) * x1 - static_cast<double>(x0) * x0);
   s->sum_px += sum_x;
   s->sum_py += n * yc;
+  // Σ (x + 0.5)² over [0, m) is m³/3 - m/12.
+  auto s2 = [](double m) { return m * m * m / 3 - m / 12; };
+  s->sum_pxx += s2(x1) - s2(x0);
+  s->sum_pxy += yc * sum_x;
+  s->sum_pyy += n * yc * yc;
   const size_t base = static_cast<size_t>(y) * stride_;
   for (int c = 0; c < channels_; ++c) {
     const size_t lo = (base + x0) * channels_ + c, hi = (base + x1) * channels_ + c;
@@ -126,6 +134,9 @@ PixelSums ImageStats::TriangleBruteForce(const Vec2& a, const Vec2& b, const Vec
       s.count += 1;
       s.sum_px += xc;
       s.sum_py += yc;
+      s.sum_pxx += xc * xc;
+      s.sum_pxy += xc * yc;
+      s.sum_pyy += yc * yc;
       for (int ch = 0; ch < channels_; ++ch) {
         const double val = image_[(static_cast<size_t>(y) * width_ + x) * channels_ + ch];
         s.sum[ch] += val;

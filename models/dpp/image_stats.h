@@ -33,6 +33,7 @@ struct PixelSums {
   std::array<double, kMaxChannels> sum_x{};   // Σ x·I_c (x of the pixel centre)
   std::array<double, kMaxChannels> sum_y{};   // Σ y·I_c
   double sum_px = 0, sum_py = 0;              // Σ x, Σ y (geometry only)
+  double sum_pxx = 0, sum_pxy = 0, sum_pyy = 0;  // Σ x², Σ xy, Σ y²
 
   PixelSums& operator+=(const PixelSums& o);
 };

@@ -6,3 +6,4 @@ parsimony_add_test(NAME svg_test SOURCE svg_test.cc LABEL unit LIBS parsimony::i
 parsimony_add_test(NAME svg_render_test SOURCE svg_render_test.cc LABEL integration
                    LIBS parsimony::io TIMEOUT 60)
 parsimony_add_test(NAME constraints_test SOURCE constraints_test.cc LABEL unit LIBS parsimony::io)
+parsimony_add_test(NAME dpp_format_test SOURCE dpp_format_test.cc LABEL unit LIBS parsimony::io)

@@ -1,1 +1,2 @@
 parsimony_add_test(NAME image_stats_test SOURCE image_stats_test.cc LABEL unit LIBS parsimony::models)
+parsimony_add_test(NAME compression_test SOURCE compression_test.cc LABEL quality LIBS parsimony::models TIMEOUT 600)

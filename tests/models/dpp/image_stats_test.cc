@@ -20,6 +20,9 @@ void ExpectNear(const PixelSums& a, const PixelSums& b, int channels) {
   EXPECT_EQ(a.count, b.count);
   EXPECT_NEAR(a.sum_px, b.sum_px, 1e-6 * std::max(1.0, std::fabs(b.sum_px)));
   EXPECT_NEAR(a.sum_py, b.sum_py, 1e-6 * std::max(1.0, std::fabs(b.sum_py)));
+  EXPECT_NEAR(a.sum_pxx, b.sum_pxx, 1e-6 * std::max(1.0, std::fabs(b.sum_pxx)));
+  EXPECT_NEAR(a.sum_pxy, b.sum_pxy, 1e-6 * std::max(1.0, std::fabs(b.sum_pxy)));
+  EXPECT_NEAR(a.sum_pyy, b.sum_pyy, 1e-6 * std::max(1.0, std::fabs(b.sum_pyy)));
   for (int c = 0; c < channels; ++c) {
     EXPECT_NEAR(a.sum[c], b.sum[c], 1e-6 * std::max(1.0, std::fabs(b.sum[c])));
     EXPECT_NEAR(a.sum_sq[c], b.sum_sq[c], 1e-6 * std::max(1.0, std::fabs(b.sum_sq[c])));

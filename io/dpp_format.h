@@ -1,0 +1,104 @@
+// The compressed point format (.dpp) of the DPP image-compression model
+// (models/dpp): an image as coloured points whose Delaunay triangulation, each
+// triangle interpolating its vertices' colours, reproduces it. The decoder
+// re-triangulates, so only the points and their colours are stored.
+//
+// Layout (integers little-endian):
+//   offset  size  field
+//        0     4  magic "PDPP"
+//        4     1  format version, 1
+//        5     2  width in pixels, 1 to 65535
+//        7     2  height in pixels, 1 to 65535
+//        9     4  point count, 0 to 2^24
+//       13     4  payload length L in bytes
+//       17     L  payload: the points, entropy coded (see below)
+//   17 + L     4  CRC-32 (IEEE 802.3, as zlib's crc32) of bytes [0, 17 + L)
+//
+// Payload. Coordinates are quantized to a grid of 1/4 px: qx = round(4 x) in
+// [0, 4 width], qy = round(4 y) in [0, 4 height]; colours are stored exactly.
+// Points are coded in raster order of (qy, qx): the row step qy - qy_prev,
+// then qx - qx_prev within the same row or qx itself on a new row, then each
+// colour channel as its difference (mod 256) from a prediction made from the
+// points already coded (nearby points and the previous point, weighted by how
+// well each has predicted so far). Every number is binarized Exp-Golomb-style
+// and each binary decision is coded by an adaptive binary range coder with its
+// own probability per field, bit position and local colour activity.
+// A smooth image of 3000 points on 512 x 512 takes about 3.5 bytes per point.
+#ifndef PARSIMONY_IO_DPP_FORMAT_H_
+#define PARSIMONY_IO_DPP_FORMAT_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "engine/status.h"
+
+namespace parsimony::io {
+
+// One vertex of the triangulation: a position in pixel units (engine/README.md
+// conventions: x right, y down, the image spans [0, width] x [0, height]) and
+// an 8-bit RGB colour.
+struct ColoredPoint {
+  double x = 0;  // in [0, width], px
+  double y = 0;  // in [0, height], px
+  uint8_t r = 0, g = 0, b = 0;
+};
+
+struct PointImage {
+  // Image size in pixels, each 1 to 65535.
+  int width = 0;
+  int height = 0;
+  // At most kMaxDppPoints points, in any order; duplicates are kept.
+  std::vector<ColoredPoint> points;
+};
+
+// The largest point count a .dpp file may hold (2^24).
+inline constexpr int64_t kMaxDppPoints = int64_t{1} << 24;
+
+// Encodes `image` as the bytes of a .dpp file. Positions are rounded to the
+// nearest multiple of 1/4 px (an error of at most 1/8 px per coordinate).
+// Preconditions (CHECKed; WritePointImage reports them as a Status instead):
+// width and height in [1, 65535], at most kMaxDppPoints points, every x finite
+// and rounding into [0, width] (so x in [-1/8, width + 1/8)), likewise y.
+// Deterministic: the bytes do not depend on the order of `image.points`.
+// Thread-safe.
+std::string EncodePointImage(const PointImage& image);
+
+// Decodes the bytes of a .dpp file; `name_for_messages` stands for the file in
+// error messages. The points come back in raster order (by y, then x, then
+// colour) at their quantized positions (multiples of 0.25).
+// Errors, each a one-line message naming the file and saying what to do:
+//   kDataLoss         not a .dpp file (wrong magic), truncated, trailing
+//                     bytes after the checksum, a checksum mismatch, or a
+//                     header or payload that breaks the format's rules (zero
+//                     or absurd size, a count above 2^24 or more points than
+//                     the payload can hold, coordinates outside the image);
+//   kInvalidArgument  a format version this build does not read (a file
+//                     written by a newer parsimony).
+// Never reads outside `bytes`; memory is O(point count), and the count is
+// checked against the payload length before anything is allocated.
+// Thread-safe.
+StatusOr<PointImage> DecodePointImage(const std::string& bytes,
+                                      const std::string& name_for_messages);
+
+// Checks `image` against EncodePointImage's preconditions (kInvalidArgument
+// naming `path`, the field and the rule), encodes it and writes it with
+// WriteFileAtomically (whose errors it returns). Thread-safe.
+Status WritePointImage(const std::string& path, const PointImage& image);
+
+// Reads the .dpp file at `path`: ReadFile's errors, then DecodePointImage's.
+// Thread-safe.
+StatusOr<PointImage> ReadPointImage(const std::string& path);
+
+namespace internal {
+
+// CRC-32 of `size` bytes at `data`: reflected polynomial 0xEDB88320, initial
+// value and final XOR 0xFFFFFFFF (zlib's crc32; "123456789" -> 0xCBF43926).
+// `crc` continues a previous call's result.
+uint32_t Crc32(const uint8_t* data, size_t size, uint32_t crc = 0);
+
+}  // namespace internal
+}  // namespace parsimony::io
+
+#endif  // PARSIMONY_IO_DPP_FORMAT_H_

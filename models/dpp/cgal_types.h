@@ -1,0 +1,40 @@
+// The one place where CGAL's names appear: the kernel (exact predicates,
+// inexact constructions) and the Delaunay triangulation with the marks the
+// DPP models attach to vertices and faces.
+#ifndef PARSIMONY_MODELS_DPP_CGAL_TYPES_H_
+#define PARSIMONY_MODELS_DPP_CGAL_TYPES_H_
+
+#include <array>
+#include <limits>
+
+#include <CGAL/Delaunay_triangulation_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_face_base_with_info_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+
+namespace parsimony::models::dpp {
+
+struct VertexMark {
+  // Index in the model's list of movable points; -1 for the image corners.
+  int index = -1;
+  std::array<double, 3> color{};  // channel values, [0, 1]
+};
+
+struct FaceMark {
+  // Cached local energy of the face; NaN when it must be recomputed (CGAL
+  // default-constructs the faces it creates).
+  double energy = std::numeric_limits<double>::quiet_NaN();
+};
+
+using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = Kernel::Point_2;
+using VertexBase = CGAL::Triangulation_vertex_base_with_info_2<VertexMark, Kernel>;
+using FaceBase = CGAL::Triangulation_face_base_with_info_2<FaceMark, Kernel>;
+using Tds = CGAL::Triangulation_data_structure_2<VertexBase, FaceBase>;
+using Delaunay = CGAL::Delaunay_triangulation_2<Kernel, Tds>;
+using VertexHandle = Delaunay::Vertex_handle;
+using FaceHandle = Delaunay::Face_handle;
+
+}  // namespace parsimony::models::dpp
+
+#endif  // PARSIMONY_MODELS_DPP_CGAL_TYPES_H_

@@ -1,0 +1,156 @@
+// Image compression by a Delaunay point process (thesis 6.3.4): an image as
+// colored points whose Delaunay triangulation, each triangle interpolating
+// its vertices' colors linearly, reproduces it.
+//
+//   U = (1 - α) U_fidelity + α U_prior,
+//   U_fidelity = (1/|S|) Σ_i ||I(i) - I_x(i)||²   (eq. 6.16, I in [0, 1])
+//   U_prior    = |p| / λ                          (eq. 6.17)
+//
+// Kernels (6.2.3), each with probability 1/3: birth or death (births drawn
+// from the image-gradient magnitude through an alias table, deaths uniform;
+// Green ratio), relocation of a point within a disc, accepted only inside its
+// safety domain (the triangulation's combinatorics unchanged: symmetric), and
+// color refit: a vertex's color drawn around its closed-form optimum over its
+// star (an independence proposal, exactly accounted). New points get their
+// color the same way.
+#ifndef PARSIMONY_MODELS_DPP_COMPRESSION_H_
+#define PARSIMONY_MODELS_DPP_COMPRESSION_H_
+
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/chain.h"
+#include "engine/rng.h"
+#include "engine/status.h"
+#include "engine/tempering.h"
+#include "models/dpp/cgal_types.h"
+#include "models/dpp/image_stats.h"
+
+namespace parsimony::models::dpp {
+
+struct CompressionOptions {
+  // α of eq. 6.8, in (0, 1): higher gives fewer points.
+  double alpha = 5e-3;
+  // λ of eq. 6.17, the Poisson parameter: the prior costs |p| / λ; > 0.
+  // The default makes α = 5e-3 spend about one point per 100 pixels of a
+  // smooth image.
+  double poisson = 1e5;
+  // Radius (px) of the relocation proposal disc; > 0.
+  double relocation_radius_px = 3;
+  // Standard deviation of color proposals around the optimum, in [0, 1]
+  // units; > 0.
+  double color_sigma = 1.0 / 512;
+
+  Status Check() const;
+};
+
+struct CompressedImage {
+  int width = 0, height = 0;
+  std::vector<std::array<double, 2>> points;  // corners included
+  std::vector<std::array<double, 3>> colors;  // [0, 1]
+};
+
+// Data shared by every replica (read-only).
+struct CompressionProblem {
+  CompressionProblem(const cv::Mat& image, const CompressionOptions& options);
+  CompressionOptions options;
+  int width = 0, height = 0, channels = 0;
+  ImageStats stats;            // of the image scaled to [0, 1]
+  AliasTable births;           // pixels, weighted by gradient magnitude
+  std::vector<double> pixel_probability;
+};
+
+class CompressionModel {
+ public:
+  // Snapshot: points (x, y) and colors, corners first.
+  struct Snapshot {
+    std::vector<std::array<double, 2>> points;
+    std::vector<std::array<double, 3>> colors;
+  };
+
+  explicit CompressionModel(std::shared_ptr<const CompressionProblem> problem);
+  CompressionModel(const CompressionModel& other);
+  CompressionModel& operator=(const CompressionModel& other);
+
+  // The chain contract of engine/chain.h.
+  double Energy() const { return energy_; }
+  Proposal Propose(Rng& rng);
+  void Accept();
+  void Reject();
+  Snapshot Save() const;
+  void Restore(const Snapshot& snapshot);
+
+  int num_points() const { return static_cast<int>(points_.size()); }
+  double RecomputeEnergy() const;
+  // Mean squared error per pixel and channel, [0, 1] units.
+  double Mse() const;
+
+ private:
+  enum Move { kBirth = 0, kDeath = 1, kRelocate = 2, kColor = 3 };
+  struct Undo {
+    Move move = kBirth;
+    VertexHandle vertex;
+    Point position;
+    std::array<double, 3> color{};
+    double energy = 0;
+    double fidelity = 0;
+  };
+
+  double FaceError(FaceHandle f) const;  // Σ over the face's pixels, not normalized
+  double EnergyOf(double fidelity_sum, int points) const;
+  // Sum of the cached (or, with `recompute`, fresh) energies of every face
+  // touching the patch's vertices.
+  double PatchError(const std::vector<VertexHandle>& patch, bool recompute);
+  std::vector<VertexHandle> Ring(VertexHandle v) const;
+  // Closed-form optimal color of v given its neighbours' colors.
+  std::array<double, 3> OptimalColor(VertexHandle v) const;
+  double ColorLogDensity(const std::array<double, 3>& c,
+                         const std::array<double, 3>& mean) const;
+  std::array<double, 3> DrawColor(const std::array<double, 3>& mean, Rng& rng) const;
+  VertexHandle Insert(const Point& p, const std::array<double, 3>& color);
+  void Remove(VertexHandle v);
+  void Rebuild(const Snapshot& s);
+
+  Proposal ProposeBirth(Rng& rng);
+  Proposal ProposeDeath(Rng& rng);
+  Proposal ProposeRelocation(Rng& rng);
+  Proposal ProposeColor(Rng& rng);
+
+  std::shared_ptr<const CompressionProblem> problem_;
+  Delaunay dt_;
+  std::vector<VertexHandle> points_;  // movable vertices
+  double fidelity_sum_ = 0;           // Σ_f FaceError(f)
+  double energy_ = 0;
+  Undo undo_;
+};
+
+
+struct CompressRunOptions {
+  CompressionOptions model;
+  // Proposals of the annealing (total over replicas); >= 1000.
+  int64_t proposals = 200000;
+  // Temperatures of the geometric annealing; 0 < final < initial.
+  double initial_temperature = 1e-5;
+  double final_temperature = 1e-8;
+  int num_chains = 1;
+  uint64_t seed = 1;
+  uint64_t image_id = 0;
+
+  Status Check() const;
+};
+
+// Compresses `image` (CV_8UC1 or CV_8UC3) to colored points.
+StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunOptions& options,
+                                        ParallelExecutor& executor,
+                                        const TemperingCallback& callback = {},
+                                        RunSummary* summary = nullptr);
+
+// Renders colored points (re-triangulated) at `scale` × the image size,
+// as CV_8UC1 or CV_8UC3 (channels of the colors: 1 or 3).
+cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale);
+
+}  // namespace parsimony::models::dpp
+
+#endif  // PARSIMONY_MODELS_DPP_COMPRESSION_H_

@@ -1,0 +1,390 @@
+#include "io/dpp_format.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include "tests/io/temp_dir.h"
+
+namespace parsimony::io {
+namespace {
+
+constexpr char kName[] = "points.dpp";
+
+// A point as the decoder returns it: on the 1/4 px grid.
+ColoredPoint Quantized(const ColoredPoint& p) {
+  return {std::round(p.x * 4) / 4, std::round(p.y * 4) / 4, p.r, p.g, p.b};
+}
+
+auto Key(const ColoredPoint& p) {
+  return std::make_tuple(p.y, p.x, p.r, p.g, p.b);
+}
+
+// `points` quantized and in the decoder's order.
+std::vector<ColoredPoint> Expected(const std::vector<ColoredPoint>& points) {
+  std::vector<ColoredPoint> q;
+  for (const ColoredPoint& p : points) q.push_back(Quantized(p));
+  std::sort(q.begin(), q.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
+    return Key(a) < Key(b);
+  });
+  return q;
+}
+
+uint8_t Clamp8(double v) {
+  return static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+}
+
+// `n` uniform random positions on a width x height image.
+std::vector<ColoredPoint> RandomPositions(int n, int width, int height,
+                                          std::mt19937& rng) {
+  std::uniform_real_distribution<double> ux(0, width), uy(0, height);
+  std::vector<ColoredPoint> points(n);
+  for (ColoredPoint& p : points) {
+    p.x = ux(rng);
+    p.y = uy(rng);
+  }
+  return points;
+}
+
+// Colours of a smooth image: a low-frequency field per channel plus a random
+// walk of small steps along the points' raster order (what a fit leaves).
+void SmoothColours(std::vector<ColoredPoint>& points, std::mt19937& rng) {
+  std::sort(points.begin(), points.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
+    return Key(Quantized(a)) < Key(Quantized(b));
+  });
+  std::uniform_int_distribution<int> step(-1, 1);
+  int walk[3] = {0, 0, 0};
+  for (ColoredPoint& p : points) {
+    double c[3];
+    for (int k = 0; k < 3; ++k) {
+      walk[k] = std::clamp(walk[k] + step(rng), -3, 3);
+      c[k] = 128 + 70 * std::sin(p.x / 53 + k) * std::cos(p.y / 61 + 2 * k) +
+             40 * std::sin((p.x - p.y) / 97 + k) + walk[k];
+    }
+    p.r = Clamp8(c[0]);
+    p.g = Clamp8(c[1]);
+    p.b = Clamp8(c[2]);
+  }
+  std::shuffle(points.begin(), points.end(), rng);
+}
+
+// Colours that follow the coding (raster) order rather than the position: a
+// random walk with steps of up to 2 per channel.
+void RandomWalkColours(std::vector<ColoredPoint>& points, std::mt19937& rng) {
+  std::sort(points.begin(), points.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
+    return Key(Quantized(a)) < Key(Quantized(b));
+  });
+  std::uniform_int_distribution<int> step(-2, 2);
+  int c[3] = {90, 128, 170};
+  for (ColoredPoint& p : points) {
+    for (int& v : c) v = std::clamp(v + step(rng), 0, 255);
+    p.r = static_cast<uint8_t>(c[0]);
+    p.g = static_cast<uint8_t>(c[1]);
+    p.b = static_cast<uint8_t>(c[2]);
+  }
+  std::shuffle(points.begin(), points.end(), rng);
+}
+
+PointImage SmoothImage(int n, uint32_t seed) {
+  std::mt19937 rng(seed);
+  PointImage image;
+  image.width = 512;
+  image.height = 512;
+  image.points = RandomPositions(n, 512, 512, rng);
+  SmoothColours(image.points, rng);
+  return image;
+}
+
+// Decodes `bytes` and checks it gives `image`'s points, quantized.
+void ExpectRoundTrip(const PointImage& image, const std::string& bytes) {
+  StatusOr<PointImage> decoded = DecodePointImage(bytes, kName);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+  EXPECT_EQ(decoded->width, image.width);
+  EXPECT_EQ(decoded->height, image.height);
+  const std::vector<ColoredPoint> expected = Expected(image.points);
+  ASSERT_EQ(decoded->points.size(), expected.size());
+  for (size_t i = 0; i < expected.size(); ++i) {
+    const ColoredPoint& a = decoded->points[i];
+    const ColoredPoint& e = expected[i];
+    ASSERT_EQ(a.x, e.x) << "point " << i;
+    ASSERT_EQ(a.y, e.y) << "point " << i;
+    ASSERT_EQ(a.r, e.r) << "point " << i;
+    ASSERT_EQ(a.g, e.g) << "point " << i;
+    ASSERT_EQ(a.b, e.b) << "point " << i;
+  }
+}
+
+void ExpectOneLineNaming(const Status& status, const std::string& name) {
+  EXPECT_FALSE(status.ok());
+  EXPECT_EQ(status.message().find('\n'), std::string::npos) << status.message();
+  EXPECT_NE(status.message().find(name), std::string::npos) << status.message();
+}
+
+// `bytes` with the trailing CRC recomputed, so that a test reaches the
+// checks behind it.
+std::string WithValidCrc(std::string bytes) {
+  bytes.resize(bytes.size() - 4);
+  const uint32_t crc = internal::Crc32(
+      reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+  for (int i = 0; i < 4; ++i) bytes.push_back(static_cast<char>((crc >> (8 * i)) & 0xFF));
+  return bytes;
+}
+
+TEST(Crc32Test, MatchesTheStandardCheckValue) {
+  const std::string text = "123456789";
+  const auto* data = reinterpret_cast<const uint8_t*>(text.data());
+  EXPECT_EQ(internal::Crc32(data, text.size()), 0xCBF43926u);
+  EXPECT_EQ(internal::Crc32(data, 0), 0u);
+  EXPECT_EQ(internal::Crc32(data + 4, 5, internal::Crc32(data, 4)), 0xCBF43926u);
+}
+
+TEST(DppFormatTest, RoundTripsSmoothImageCompactly) {
+  const PointImage image = SmoothImage(3000, 1);
+  const std::string bytes = EncodePointImage(image);
+  const double per_point = static_cast<double>(bytes.size()) / image.points.size();
+  std::printf("smooth image: 3000 points on 512 x 512 -> %zu bytes, %.3f bytes/point\n",
+              bytes.size(), per_point);
+  EXPECT_LE(per_point, 4.0);
+  ExpectRoundTrip(image, bytes);
+
+  // Decoded positions are within 1/8 px of the originals.
+  StatusOr<PointImage> decoded = DecodePointImage(bytes, kName);
+  ASSERT_TRUE(decoded.ok());
+  std::vector<ColoredPoint> originals = image.points;
+  std::sort(originals.begin(), originals.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
+    return Key(Quantized(a)) < Key(Quantized(b));
+  });
+  for (size_t i = 0; i < originals.size(); ++i) {
+    EXPECT_LE(std::abs(decoded->points[i].x - originals[i].x), 0.125);
+    EXPECT_LE(std::abs(decoded->points[i].y - originals[i].y), 0.125);
+  }
+}
+
+TEST(DppFormatTest, RoundTripsRandomWalkColoursCompactly) {
+  std::mt19937 rng(2);
+  PointImage image;
+  image.width = 512;
+  image.height = 512;
+  image.points = RandomPositions(3000, 512, 512, rng);
+  RandomWalkColours(image.points, rng);
+  const std::string bytes = EncodePointImage(image);
+  const double per_point = static_cast<double>(bytes.size()) / image.points.size();
+  std::printf("random-walk colours: 3000 points on 512 x 512 -> %zu bytes, %.3f bytes/point\n",
+              bytes.size(), per_point);
+  EXPECT_LE(per_point, 6.0);
+  ExpectRoundTrip(image, bytes);
+}
+
+TEST(DppFormatTest, RoundTripsArbitraryColoursAndClusters) {
+  // Uniform random colours and points piled on a few spots, duplicates
+  // included: the worst case for the predictors, still exact.
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::normal_distribution<double> spread(0, 2);
+  PointImage image;
+  image.width = 300;
+  image.height = 200;
+  for (int i = 0; i < 2000; ++i) {
+    const double cx = 50 + 100 * (i % 3), cy = 100;
+    ColoredPoint p;
+    p.x = std::clamp(cx + spread(rng), 0.0, 300.0);
+    p.y = std::clamp(cy + spread(rng), 0.0, 200.0);
+    p.r = static_cast<uint8_t>(byte(rng));
+    p.g = static_cast<uint8_t>(byte(rng));
+    p.b = static_cast<uint8_t>(byte(rng));
+    image.points.push_back(p);
+    if (i % 10 == 0) image.points.push_back(p);
+  }
+  ExpectRoundTrip(image, EncodePointImage(image));
+}
+
+TEST(DppFormatTest, RoundTripsEmptyPointList) {
+  PointImage image;
+  image.width = 640;
+  image.height = 480;
+  const std::string bytes = EncodePointImage(image);
+  EXPECT_LE(bytes.size(), 25u);
+  ExpectRoundTrip(image, bytes);
+}
+
+TEST(DppFormatTest, RoundTripsCornersEdgesAndExtremeSizes) {
+  for (const auto& [width, height] :
+       {std::pair<int, int>{1, 1}, {1, 65535}, {65535, 65535}, {7, 3}}) {
+    PointImage image;
+    image.width = width;
+    image.height = height;
+    const double w = width, h = height;
+    image.points = {{0, 0, 0, 0, 0},       {w, 0, 255, 255, 255}, {0, h, 1, 2, 3},
+                    {w, h, 255, 0, 128},   {w / 2, h / 2, 9, 9, 9},
+                    {w + 0.12, -0.12, 7, 7, 7}};  // rounds onto the corner
+    SCOPED_TRACE(std::to_string(width) + " x " + std::to_string(height));
+    ExpectRoundTrip(image, EncodePointImage(image));
+  }
+}
+
+TEST(DppFormatTest, BytesDoNotDependOnPointOrder) {
+  PointImage image = SmoothImage(500, 4);
+  const std::string bytes = EncodePointImage(image);
+  std::mt19937 rng(5);
+  std::shuffle(image.points.begin(), image.points.end(), rng);
+  EXPECT_EQ(EncodePointImage(image), bytes);
+}
+
+TEST(DppFormatTest, WritesAndReadsAFile) {
+  TempDir dir;
+  const std::string path = dir.File("image.dpp");
+  const PointImage image = SmoothImage(1000, 6);
+  ASSERT_TRUE(WritePointImage(path, image).ok());
+  StatusOr<PointImage> read = ReadPointImage(path);
+  ASSERT_TRUE(read.ok()) << read.status().ToString();
+  ExpectRoundTrip(image, EncodePointImage(*read));
+  EXPECT_EQ(EncodePointImage(*read), EncodePointImage(image));
+
+  const Status missing = ReadPointImage(dir.File("missing.dpp")).status();
+  EXPECT_EQ(missing.code(), StatusCode::kNotFound);
+  const Status foreign = ReadPointImage(dir.Write("foreign.dpp", "GIF89a....")).status();
+  EXPECT_EQ(foreign.code(), StatusCode::kDataLoss);
+  ExpectOneLineNaming(foreign, "foreign.dpp");
+}
+
+TEST(DppFormatTest, WriteRejectsInvalidImagesNamingTheField) {
+  TempDir dir;
+  const std::string path = dir.File("bad.dpp");
+  PointImage good;
+  good.width = 10;
+  good.height = 10;
+  good.points = {{5, 5, 1, 2, 3}};
+  struct Case {
+    PointImage image;
+    const char* expect;
+  };
+  std::vector<Case> cases;
+  cases.push_back({good, "PointImage.width = 0"});
+  cases.back().image.width = 0;
+  cases.push_back({good, "PointImage.height = 65536"});
+  cases.back().image.height = 65536;
+  cases.push_back({good, "PointImage.points[0]"});
+  cases.back().image.points[0].x = 10.2;
+  cases.push_back({good, "PointImage.points[0]"});
+  cases.back().image.points[0].y = -0.2;
+  cases.push_back({good, "PointImage.points[0]"});
+  cases.back().image.points[0].x = std::numeric_limits<double>::quiet_NaN();
+  for (const Case& c : cases) {
+    const Status status = WritePointImage(path, c.image);
+    EXPECT_EQ(status.code(), StatusCode::kInvalidArgument) << c.expect;
+    EXPECT_NE(status.message().find(c.expect), std::string::npos) << status.message();
+    ExpectOneLineNaming(status, "bad.dpp");
+  }
+  EXPECT_FALSE(std::filesystem::exists(path));
+}
+
+TEST(DppFormatTest, EveryTruncationFailsCleanly) {
+  const std::string bytes = EncodePointImage(SmoothImage(3000, 7));
+  for (size_t n = 0; n < bytes.size(); ++n) {
+    const Status status = DecodePointImage(bytes.substr(0, n), kName).status();
+    ASSERT_EQ(status.code(), StatusCode::kDataLoss) << n << ": " << status.message();
+    ExpectOneLineNaming(status, kName);
+    if (n > 0) {
+      EXPECT_NE(status.message().find("truncated"), std::string::npos) << status.message();
+    }
+  }
+}
+
+TEST(DppFormatTest, EverySingleByteChangeIsDetected) {
+  const std::string bytes = EncodePointImage(SmoothImage(400, 8));
+  for (size_t i = 0; i < bytes.size(); ++i) {
+    for (const int mask : {0x01, 0x80, 0xFF}) {
+      std::string corrupt = bytes;
+      corrupt[i] = static_cast<char>(corrupt[i] ^ mask);
+      const Status status = DecodePointImage(corrupt, kName).status();
+      ASSERT_FALSE(status.ok()) << "byte " << i << " ^ " << mask;
+      ExpectOneLineNaming(status, kName);
+    }
+  }
+}
+
+TEST(DppFormatTest, TrailingBytesAreRejected) {
+  const std::string bytes = EncodePointImage(SmoothImage(100, 9));
+  const Status status = DecodePointImage(bytes + "x", kName).status();
+  EXPECT_EQ(status.code(), StatusCode::kDataLoss);
+  EXPECT_NE(status.message().find("unexpected bytes"), std::string::npos) << status.message();
+  ExpectOneLineNaming(status, kName);
+}
+
+TEST(DppFormatTest, WrongMagicAndNewerVersionGiveTheDocumentedMessages) {
+  std::string bytes = EncodePointImage(SmoothImage(100, 10));
+  std::string png = bytes;
+  png.replace(0, 4, "\x89PNG");
+  const Status not_dpp = DecodePointImage(png, kName).status();
+  EXPECT_EQ(not_dpp.code(), StatusCode::kDataLoss);
+  EXPECT_NE(not_dpp.message().find("not a .dpp file"), std::string::npos) << not_dpp.message();
+  ExpectOneLineNaming(not_dpp, kName);
+
+  std::string newer = bytes;
+  newer[4] = 99;
+  const Status version = DecodePointImage(WithValidCrc(newer), kName).status();
+  EXPECT_EQ(version.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(version.message().find("written by a newer parsimony"), std::string::npos)
+      << version.message();
+  EXPECT_NE(version.message().find("version 99"), std::string::npos) << version.message();
+  ExpectOneLineNaming(version, kName);
+}
+
+TEST(DppFormatTest, AbsurdHeadersAreRejectedBeforeAllocating) {
+  const std::string bytes = EncodePointImage(SmoothImage(100, 11));
+  struct Case {
+    size_t offset;
+    std::string field;  // little-endian bytes written at `offset`
+    const char* expect;
+  } cases[] = {
+      {5, std::string("\0\0", 2), "0 x 512"},
+      {9, std::string("\x01\x00\x00\x01", 4), "limit of 2^24"},
+      {9, std::string("\x00\x00\x00\x01", 4), "bytes of point data can hold"},
+      {13, std::string("\xff\xff\xff\xff", 4), "truncated"},
+  };
+  for (const Case& c : cases) {
+    std::string crafted = bytes;
+    crafted.replace(c.offset, c.field.size(), c.field);
+    const Status status = DecodePointImage(WithValidCrc(crafted), kName).status();
+    EXPECT_EQ(status.code(), StatusCode::kDataLoss) << c.expect;
+    EXPECT_NE(status.message().find(c.expect), std::string::npos) << status.message();
+    ExpectOneLineNaming(status, kName);
+  }
+}
+
+TEST(DppFormatTest, GarbagePayloadWithValidChecksumFailsCleanly) {
+  // What the checksum cannot catch: a crafted file. Decoding must stop with a
+  // Status or yield points inside the image, never crash or overrun.
+  const std::string bytes = EncodePointImage(SmoothImage(200, 12));
+  std::mt19937 rng(13);
+  std::uniform_int_distribution<int> byte(0, 255);
+  int failures = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string crafted = bytes;
+    const size_t first = 17 + static_cast<size_t>(trial) % (bytes.size() - 21);
+    for (size_t i = first; i < bytes.size() - 4; ++i) {
+      if (trial % 2 == 0 || i == first) crafted[i] = static_cast<char>(byte(rng));
+    }
+    StatusOr<PointImage> decoded = DecodePointImage(WithValidCrc(crafted), kName);
+    if (!decoded.ok()) {
+      ++failures;
+      EXPECT_EQ(decoded.status().code(), StatusCode::kDataLoss);
+      ExpectOneLineNaming(decoded.status(), kName);
+      continue;
+    }
+    for (const ColoredPoint& p : decoded->points) {
+      ASSERT_TRUE(p.x >= 0 && p.x <= 512 && p.y >= 0 && p.y <= 512);
+    }
+  }
+  EXPECT_GT(failures, 250);
+}
+
+}  // namespace
+}  // namespace parsimony::io
