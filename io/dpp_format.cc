@@ -52,7 +52,7 @@ constexpr uint32_t kTopValue = 1u << 24;
 // roughly the Krichevsky-Trofimov estimate while a context is young (most are,
 // in a file of a few thousand points), then an exponential forgetting window
 // that follows the statistics across the image.
-constexpr int kMaxShift = 5;
+constexpr int kMaxShift = 8;
 
 int FloorLog2(uint64_t v) {  // v >= 1
   int n = 0;
@@ -365,17 +365,30 @@ class NeighbourGrid {
 constexpr int kActivityBuckets = 8;
 int ActivityBucket(int v) { return std::min(kActivityBuckets - 1, FloorLog2(v + 1)); }
 
-// Colour prediction. Two predictors per channel: the previous point's colour
-// (good when colours follow the coding order) and an inverse-distance average
-// of the nearest coded neighbours (good when colours follow the position, as
-// an image's do). They are blended with weights inversely proportional to
-// the square of each one's recent error, so the format suits either kind of
-// input without a flag.
+// Division rounded to the nearest integer (halves up), den > 0.
+int64_t RoundDiv(int64_t num, int64_t den) {
+  const int64_t q = num / den, r = num % den;
+  // Floor first (C++ truncates toward zero), then round.
+  const int64_t floor_q = (r != 0 && r < 0) ? q - 1 : q;
+  const int64_t floor_r = num - floor_q * den;
+  return 2 * floor_r >= den ? floor_q + 1 : floor_q;
+}
+
+// Colour prediction from the points already coded: several predictors per
+// channel, blended with weights inversely proportional to the square of each
+// one's recent error, so that the format suits colours that follow the image
+// (nearby points agree) as well as colours that follow the coding order,
+// without a flag. Integer arithmetic throughout: the encoder and the decoder
+// must agree bit for bit on every platform.
 class ColourModel {
  public:
-  static constexpr int kNearest = 3;
-  // Channel coding order: green first, since red and blue residuals are
-  // coded in contexts that include the size of green's.
+  // Neighbours gathered for the plane fit; the nearest kIdw of them are
+  // averaged.
+  static constexpr int kNearest = 6;
+  static constexpr int kIdw = 3;
+  enum Predictor { kPrevious, kAverage, kPlane, kNumPredictors };
+  // Channel coding order: green first; red and blue then use its residual
+  // (luminance changes move all three channels alike).
   static constexpr std::array<int, 3> kOrder = {1, 0, 2};
 
   ColourModel(uint32_t max_qx, uint32_t max_qy, size_t num_points)
@@ -386,51 +399,80 @@ class ColourModel {
     QuantizedPoint& p = points[i];
 
     // The nearest coded neighbours, by squared distance in grid units.
-    std::array<std::pair<uint64_t, uint32_t>, kNearest> near{};
+    struct Neighbour {
+      uint64_t d2 = 0;
+      int64_t dx = 0, dy = 0;
+      uint32_t index = 0;
+    };
+    std::array<Neighbour, kNearest> near{};
     int num_near = 0;
     grid_.ForEachNear(p.qx, p.qy, [&](uint32_t j) {
       const int64_t dx = int64_t{points[j].qx} - p.qx;
       const int64_t dy = int64_t{points[j].qy} - p.qy;
       const auto d2 = static_cast<uint64_t>(dx * dx + dy * dy);
       int k = num_near < kNearest ? num_near++ : kNearest;
-      if (k == kNearest && d2 >= near[kNearest - 1].first) return;
+      if (k == kNearest && d2 >= near[kNearest - 1].d2) return;
       if (k == kNearest) k = kNearest - 1;
-      while (k > 0 && near[k - 1].first > d2) {
+      while (k > 0 && near[k - 1].d2 > d2) {
         near[k] = near[k - 1];
         --k;
       }
-      near[k] = {d2, j};
+      near[k] = {d2, dx, dy, j};
     });
+    const Plane plane = FitPlane(near, num_near);
 
     int green_residual = 0;
     for (const int c : kOrder) {
-      const int previous = i > 0 ? points[i - 1].rgb[c] : 128;
-      int prediction = previous;
-      int spatial = previous;
+      std::array<int, kNumPredictors> guess{};
+      std::array<bool, kNumPredictors> have{};
+      guess[kPrevious] = i > 0 ? points[i - 1].rgb[c] : 128;
+      have[kPrevious] = true;
       int spread = 0;
       if (num_near > 0) {
-        // Weights 1 / (d^2 + 1 px^2): coincident points do not swamp the rest.
+        // Weights 1 / (d^2 + 1 px^2), so coincident points do not swamp the
+        // rest; at least 1, so far neighbours in a huge sparse image count.
         int64_t sum = 0, weights = 0;
         int lo = 255, hi = 0;
-        for (int k = 0; k < num_near; ++k) {
-          // At least 1, so that far neighbours (a huge sparse image) still
-          // count and the sum of weights is never 0.
+        for (int k = 0; k < std::min(num_near, kIdw); ++k) {
           const int64_t w = std::max<int64_t>(
               1, (int64_t{1} << 24) /
-                     static_cast<int64_t>(near[k].first + kGridPerPx * kGridPerPx));
-          const int v = points[near[k].second].rgb[c];
+                     static_cast<int64_t>(near[k].d2 + kGridPerPx * kGridPerPx));
+          const int v = points[near[k].index].rgb[c];
           sum += w * v;
           weights += w;
           lo = std::min(lo, v);
           hi = std::max(hi, v);
         }
-        spatial = static_cast<int>((sum + weights / 2) / weights);
+        guess[kAverage] = static_cast<int>(RoundDiv(sum, weights));
+        have[kAverage] = true;
         spread = hi - lo;
-        const int64_t wp = (error_spatial_[c] + 1) * (error_spatial_[c] + 1);
-        const int64_t ws = (error_previous_[c] + 1) * (error_previous_[c] + 1);
-        prediction = static_cast<int>(
-            (previous * wp + spatial * ws + (wp + ws) / 2) / (wp + ws));
       }
+      if (plane.ok) {
+        int64_t num = 0;
+        for (int k = 0; k < num_near; ++k) {
+          num += plane.weight[k] * points[near[k].index].rgb[c];
+        }
+        guess[kPlane] = static_cast<int>(std::clamp<int64_t>(
+            RoundDiv(num, plane.denominator), 0, 255));
+        have[kPlane] = true;
+      }
+      int64_t sum = 0, weights = 0;
+      for (int k = 0; k < kNumPredictors; ++k) {
+        if (!have[k]) continue;
+        const int64_t w = (int64_t{1} << 40) / ((error_[c][k] + 1) * (error_[c][k] + 1));
+        sum += w * guess[k];
+        weights += w;
+      }
+      int prediction = static_cast<int>(RoundDiv(sum, weights));
+      int with_green = prediction;
+      if (c != 1) {
+        with_green = std::clamp(prediction + green_residual, 0, 255);
+        const int64_t wa = (green_error_[c] + 1) * (green_error_[c] + 1);
+        const int64_t wb = (plain_error_[c] + 1) * (plain_error_[c] + 1);
+        prediction = static_cast<int>(
+            RoundDiv(int64_t{prediction} * wa + int64_t{with_green} * wb, wa + wb));
+      }
+
       const int context =
           c == 1 ? ActivityBucket(spread)
                  : ActivityBucket(std::max(spread, std::abs(green_residual)));
@@ -439,23 +481,83 @@ class ColourModel {
       const int value = (prediction + residual) & 0xFF;
       if constexpr (Coder::kDecoding) p.rgb[c] = static_cast<uint8_t>(value);
       if (c == 1) green_residual = Wrap(value - prediction);
-      // Recent absolute errors, exponentially decayed (scaled by 8).
-      error_previous_[c] += std::abs(Wrap(value - previous)) - error_previous_[c] / 8;
-      if (num_near > 0) {
-        error_spatial_[c] += std::abs(Wrap(value - spatial)) - error_spatial_[c] / 8;
+
+      for (int k = 0; k < kNumPredictors; ++k) {
+        if (have[k]) Track(error_[c][k], value - guess[k]);
+      }
+      if (c != 1) {
+        Track(green_error_[c], value - with_green);
+        Track(plain_error_[c], value - (with_green - green_residual));
       }
     }
     grid_.Add(p.qx, p.qy, static_cast<uint32_t>(i));
   }
 
  private:
+  // The least-squares plane through the neighbours, evaluated at the point:
+  // sum_k weight[k] * colour_k / denominator.
+  struct Plane {
+    bool ok = false;
+    std::array<int64_t, kNearest> weight{};
+    int64_t denominator = 1;
+  };
+
+  template <typename Neighbours>
+  static Plane FitPlane(const Neighbours& near, int n) {
+    Plane plane;
+    if (n < 3) return plane;
+    // Coordinates scaled to below 2^8, which keeps every product below in
+    // int64; the plane needs only their ratios.
+    int64_t extent = 1;
+    for (int k = 0; k < n; ++k) {
+      extent = std::max({extent, std::abs(near[k].dx), std::abs(near[k].dy)});
+    }
+    int64_t scale = 1;
+    while (extent / scale >= 256) scale *= 2;
+    std::array<int64_t, kNearest> x{}, y{};
+    int64_t sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
+    for (int k = 0; k < n; ++k) {
+      x[k] = near[k].dx / scale;
+      y[k] = near[k].dy / scale;
+      sx += x[k];
+      sy += y[k];
+      sxx += x[k] * x[k];
+      sxy += x[k] * y[k];
+      syy += y[k] * y[k];
+    }
+    const int64_t cxx = n * sxx - sx * sx;
+    const int64_t cxy = n * sxy - sx * sy;
+    const int64_t cyy = n * syy - sy * sy;
+    const int64_t det = cxx * cyy - cxy * cxy;
+    // Nearly collinear neighbours leave the plane's tilt across them
+    // undetermined.
+    if (det <= 0 || det * 16 < (cxx + cyy) * (cxx + cyy)) return plane;
+    // a(0, 0) = (Sc det - bnum Sx - cnum Sy) / (n det), where bnum and cnum
+    // are linear in the colours: expand into one weight per neighbour.
+    for (int k = 0; k < n; ++k) {
+      const int64_t dxc = n * x[k] - sx;  // d(n Sxc - Sx Sc) / d c_k
+      const int64_t dyc = n * y[k] - sy;
+      const int64_t dbnum = dxc * cyy - dyc * cxy;
+      const int64_t dcnum = dyc * cxx - dxc * cxy;
+      plane.weight[k] = det - dbnum * sx - dcnum * sy;
+    }
+    plane.denominator = n * det;
+    plane.ok = true;
+    return plane;
+  }
+
+  // Recent absolute error, exponentially decayed (scaled by 16).
+  static void Track(int64_t& error, int difference) {
+    error += std::abs(Wrap(difference)) - error / 16;
+  }
   // x mod 256 into [-128, 127].
   static int Wrap(int x) { return ((x + 128) & 0xFF) - 128; }
 
   NeighbourGrid grid_;
   std::array<std::array<ResidualModel, kActivityBuckets>, 3> residual_{};
-  std::array<int64_t, 3> error_previous_{};
-  std::array<int64_t, 3> error_spatial_{};
+  std::array<std::array<int64_t, kNumPredictors>, 3> error_{};
+  std::array<int64_t, 3> green_error_{};
+  std::array<int64_t, 3> plain_error_{};
 };
 
 // Codes points[0, num_points) in raster order. When decoding, `points` starts
@@ -466,7 +568,8 @@ void CodePoints(Coder& coder, int width, int height, size_t num_points,
                 std::vector<QuantizedPoint>& points) {
   const auto max_qx = static_cast<uint32_t>(width) * kGridPerPx;
   const auto max_qy = static_cast<uint32_t>(height) * kGridPerPx;
-  UintModel row_step(max_qy);
+  constexpr int kRowStepContexts = 8;
+  std::vector<UintModel> row_step(kRowStepContexts, UintModel(max_qy));
   UintModel column_step(max_qx);
   FixedWidthModel column(FloorLog2(max_qx) + 1);
   ColourModel colours(max_qx, max_qy, num_points);
@@ -478,7 +581,8 @@ void CodePoints(Coder& coder, int width, int height, size_t num_points,
       points.emplace_back();
     }
     QuantizedPoint& p = points[i];
-    const uint32_t dy = row_step.Code(coder, p.qy - previous_qy);
+    const auto where = static_cast<size_t>(uint64_t{previous_qx} * kRowStepContexts / (uint64_t{max_qx} + 1));
+    const uint32_t dy = row_step[where].Code(coder, p.qy - previous_qy);
     if (dy > max_qy - previous_qy) coder.Fail("a point lies below the image");
     p.qy = previous_qy + std::min(dy, max_qy - previous_qy);
     if (i > 0 && dy == 0) {

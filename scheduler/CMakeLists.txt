@@ -15,6 +15,7 @@ add_library(parsimony_cli STATIC
   check_command.cc
   cli.cc
   commands.cc
+  dpp_command.cc
   sketch_command.cc
 )
 target_link_libraries(parsimony_cli PUBLIC parsimony::scheduler parsimony::models)

@@ -16,14 +16,11 @@ namespace parsimony::scheduler {
 namespace fs = std::filesystem;
 namespace {
 
-bool HasImageExtension(const fs::path& p) {
-  static const std::set<std::string> kExtensions = {
-      ".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp",
-      ".pbm", ".pgm", ".ppm", ".pnm", ".pam", ".jp2", ".ras", ".hdr", ".pfm"};
+bool HasExtension(const fs::path& p, const std::vector<std::string>& extensions) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return std::tolower(c); });
-  return kExtensions.count(ext) > 0;
+  return std::find(extensions.begin(), extensions.end(), ext) != extensions.end();
 }
 
 }  // namespace
@@ -65,7 +62,7 @@ StatusOr<std::vector<BatchItem>> PlanBatch(const BatchOptions& options) {
           it.disable_recursion_pending();
           continue;
         }
-        if (it->is_regular_file() && HasImageExtension(it->path())) {
+        if (it->is_regular_file() && HasExtension(it->path(), options.input_extensions)) {
           here.emplace_back(it->path().string(),
                             fs::relative(it->path(), in).string());
         }

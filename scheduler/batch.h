@@ -20,6 +20,12 @@
 
 namespace parsimony::scheduler {
 
+// The image files a directory contributes by default.
+inline std::vector<std::string> ImageExtensions() {
+  return {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp", ".pbm",
+          ".pgm", ".ppm", ".pnm", ".pam", ".jp2", ".ras", ".hdr", ".pfm"};
+}
+
 struct BatchOptions {
   // Image files and directories; a directory contributes its image files
   // (by extension, recursively, in sorted order).
@@ -28,6 +34,8 @@ struct BatchOptions {
   std::string output_dir;
   // Extension of the main output of the command, with the dot.
   std::string output_extension;
+  // Files a directory contributes, by lower-case extension with the dot.
+  std::vector<std::string> input_extensions = ImageExtensions();
   // This process handles the inputs whose index i (in sorted order) has
   // i % shard_count == shard_index. 0 <= shard_index < shard_count.
   int shard_index = 0;

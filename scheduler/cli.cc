@@ -83,11 +83,11 @@ std::string TopHelp() {
       "commands:\n";
   for (const CommandInfo& c : JobCommands()) {
     char line[256];
-    std::snprintf(line, sizeof(line), "  %-10s %s\n", c.name.c_str(), c.summary.c_str());
+    std::snprintf(line, sizeof(line), "  %-15s %s\n", c.name.c_str(), c.summary.c_str());
     out += line;
   }
   out +=
-      "  batch      run a command on many images, resumable, shardable over a Slurm array\n\n"
+      "  batch           run a command on many images, resumable, shardable over a Slurm array\n\n"
       "exit codes: 0 success, 1 a job failed, 2 usage error\n";
   return out;
 }
@@ -224,6 +224,7 @@ int RunBatchCommand(const std::vector<std::string>& args) {
   }
   batch.output_dir = common.output;
   batch.output_extension = info->output_extension;
+  if (!info->input_extensions.empty()) batch.input_extensions = info->input_extensions;
   batch.retry_failed = retry_failed;
 
   ProgressLine progress(common.quiet);
@@ -295,9 +296,28 @@ int RunCli(const std::vector<std::string>& args) {
     std::printf("parsimony %s\n", PARSIMONY_VERSION);
     return kExitOk;
   }
-  if (name == "batch") return RunBatchCommand({args.begin() + 1, args.end()});
+  if (name == "batch") {
+    std::vector<std::string> rest(args.begin() + 1, args.end());
+    // Two-word commands ("dpp compress") are one table entry.
+    if (rest.size() >= 2 && !FindJobCommand(rest[0]) && FindJobCommand(rest[0] + " " + rest[1])) {
+      rest[1] = rest[0] + " " + rest[1];
+      rest.erase(rest.begin());
+    }
+    return RunBatchCommand(rest);
+  }
   if (const CommandInfo* info = FindJobCommand(name)) {
     return RunSingle(*info, {args.begin() + 1, args.end()});
+  }
+  if (args.size() >= 2) {
+    if (const CommandInfo* info = FindJobCommand(name + " " + args[1])) {
+      return RunSingle(*info, {args.begin() + 2, args.end()});
+    }
+  }
+  if (name == "dpp") {
+    PrintError(args.size() < 2 ? "'dpp' needs a subcommand: compress or decompress"
+                               : "unknown dpp subcommand '" + args[1] +
+                                     "' (see 'parsimony --help')");
+    return kExitUsage;
   }
   PrintError("unknown command '" + name + "' (see 'parsimony --help')");
   return kExitUsage;

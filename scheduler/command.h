@@ -55,6 +55,9 @@ struct CommandInfo {
   std::string summary;  // one line for `parsimony --help`
   std::string output_extension;  // ".png", ".svg", ".dpp"
   std::function<std::unique_ptr<Command>()> make;
+  // Inputs a batch takes from directories (lower case, with the dot);
+  // empty: image files.
+  std::vector<std::string> input_extensions = {};
 };
 
 // All subcommands that run jobs, in the order `--help` lists them.

@@ -1,6 +1,7 @@
 // The table of job commands: the one place that wires models to names.
 #include "scheduler/check_command.h"
 #include "scheduler/command.h"
+#include "scheduler/dpp_command.h"
 #include "scheduler/sketch_command.h"
 
 namespace parsimony::scheduler {
@@ -11,6 +12,10 @@ const std::vector<CommandInfo>& JobCommands() {
        ".png", MakeCheckCommand},
       {"sketch", "line drawing to few, long Bézier curves with precise junctions (thesis ch. 4)",
        ".svg", MakeSketchCommand},
+      {"dpp compress", "image to colored Delaunay points, a .dpp file (thesis 6.3.4)", ".dpp",
+       MakeDppCompressCommand},
+      {"dpp decompress", "a .dpp file to a PNG at any --scale", ".png", MakeDppDecompressCommand,
+       {".dpp"}},
   };
   return kCommands;
 }

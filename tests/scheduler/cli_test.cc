@@ -17,6 +17,7 @@
 
 #include "tests/io/temp_dir.h"
 #include "tests/support/drawings.h"
+#include "tests/support/metrics.h"
 
 namespace parsimony::scheduler {
 namespace {
@@ -319,6 +320,53 @@ TEST(CliSketchTest, SameSeedSameSvgForOneAndTwoThreads) {
     svgs[threads - 1] = text.str();
   }
   EXPECT_EQ(svgs[0], svgs[1]);
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
+
+namespace parsimony::scheduler {
+namespace {
+
+TEST(CliDppTest, CompressDecompressRoundTripAndBadFiles) {
+  TempDir dir;
+  // A small smooth image: two gradients and a flat disc.
+  cv::Mat image(96, 128, CV_8UC3);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      image.at<cv::Vec3b>(y, x) = cv::Vec3b(2 * x, 2 * y, 120);
+    }
+  }
+  cv::circle(image, {60, 50}, 20, cv::Scalar(30, 200, 90), -1, cv::LINE_AA);
+  const std::string in = dir.File("img.png");
+  cv::imwrite(in, image);
+  Outcome o = RunParsimony("dpp compress " + in + " -o " + dir.File("img.dpp") +
+                           " --proposals 30000 --report " + dir.File("c.json") + " --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  o = RunParsimony("dpp decompress " + dir.File("img.dpp") + " -o " + dir.File("out.png") +
+                   " --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const cv::Mat decoded = cv::imread(dir.File("out.png"), cv::IMREAD_COLOR);
+  ASSERT_EQ(decoded.size(), image.size());
+  EXPECT_GE(testing::Ssim(image, decoded), 0.9);
+  const nlohmann::json report = ReadJsonFile(dir.File("c.json"));
+  EXPECT_LT(report["result"]["bytes"].get<int>(), 2000);
+
+  // Truncated and foreign files: one line, exit 1.
+  std::ifstream f(dir.File("img.dpp"), std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  dir.Write("cut.dpp", bytes.substr(0, bytes.size() / 2));
+  dir.Write("foreign.dpp", "GIF89a not ours");
+  for (const char* name : {"cut.dpp", "foreign.dpp"}) {
+    o = RunParsimony("dpp decompress " + dir.File(name) + " -o " + dir.File("x.png"));
+    EXPECT_EQ(o.code, 1) << name;
+    EXPECT_EQ(Lines(o.err), 1) << o.err;
+  }
+  o = RunParsimony("dpp compress " + in + " --alpha 0");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_NE(o.err.find("--alpha"), std::string::npos);
+  o = RunParsimony("dpp");
+  EXPECT_EQ(o.code, 2);
 }
 
 }  // namespace

@@ -1,0 +1,15 @@
+#ifndef PARSIMONY_SCHEDULER_DPP_COMMAND_H_
+#define PARSIMONY_SCHEDULER_DPP_COMMAND_H_
+
+#include <memory>
+
+#include "scheduler/command.h"
+
+namespace parsimony::scheduler {
+
+std::unique_ptr<Command> MakeDppCompressCommand();
+std::unique_ptr<Command> MakeDppDecompressCommand();
+
+}  // namespace parsimony::scheduler
+
+#endif  // PARSIMONY_SCHEDULER_DPP_COMMAND_H_
