@@ -52,7 +52,7 @@ constexpr uint32_t kTopValue = 1u << 24;
 // roughly the Krichevsky-Trofimov estimate while a context is young (most are,
 // in a file of a few thousand points), then an exponential forgetting window
 // that follows the statistics across the image.
-constexpr int kMaxShift = 8;
+constexpr int kMaxShift = 7;
 
 int FloorLog2(uint64_t v) {  // v >= 1
   int n = 0;
@@ -474,8 +474,7 @@ class ColourModel {
       }
 
       const int context =
-          c == 1 ? ActivityBucket(spread)
-                 : ActivityBucket(std::max(spread, std::abs(green_residual)));
+c == 1 ? ActivityBucket(spread) : ActivityBucket((spread + 3 * std::abs(green_residual)) / 2)
       const int residual = residual_[c][context].Code(
           coder, Wrap(int{p.rgb[c]} - prediction));
       const int value = (prediction + residual) & 0xFF;
