@@ -231,9 +231,12 @@ std::array<double, 3> CompressionModel::OptimalColor(VertexHandle v) const {
       b[ch] += bc;
     }
   } while (++f != done);
-  std::array<double, 3> c = v->info().color;
+  // Never v's own color: proposals drawn around this mean are independence
+  // proposals only if the mean does not depend on it. A star that holds no
+  // pixel centre takes the middle gray.
+  std::array<double, 3> c = {0.5, 0.5, 0.5};
   if (a > 1e-9) {
-    for (int ch = 0; ch < problem_->channels; ++ch) c[ch] = b[ch] / a;
+    for (int ch = 0; ch < problem_->channels; ++ch) c[ch] = std::clamp(b[ch] / a, 0.0, 1.0);
   }
   return c;
 }
@@ -340,7 +343,11 @@ Proposal CompressionModel::ProposeBirth(Rng& rng) {
   p.move = kBirth;
   const int pixel = problem_->births.Sample(rng);
   const int w = problem_->width;
-  const Point at(pixel % w + rng.Uniform(), pixel / w + rng.Uniform());
+  // Two statements: the order of argument evaluation is unspecified, and
+  // the stream must not depend on the compiler.
+  const double ux = rng.Uniform();
+  const double uy = rng.Uniform();
+  const Point at(pixel % w + ux, pixel / w + uy);
   Delaunay::Locate_type lt;
   int li;
   dt_.locate(at, lt, li);
@@ -567,6 +574,10 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   }
   if (image.cols < 2 || image.rows < 2) {
     return InvalidArgument("dpp compression needs an image of at least 2x2 pixels");
+  }
+  if (image.cols > 65535 || image.rows > 65535) {
+    return InvalidArgument("dpp compression takes images up to 65535 pixels a side (the .dpp "
+                           "format's limit): downscale or tile the image");
   }
   auto problem = std::make_shared<CompressionProblem>(image, options.model);
   std::vector<CompressionModel> replicas(options.num_chains, CompressionModel(problem));
