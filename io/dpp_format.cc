@@ -1,5 +1,7 @@
 #include "io/dpp_format.h"
 
+#include <glog/logging.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -7,8 +9,6 @@
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <glog/logging.h>
 
 #include "io/file_util.h"
 
@@ -43,9 +43,11 @@ namespace {
 // same length) are nearly certain, and each costs -log2(p) bits.
 constexpr int kProbBits = 16;
 constexpr uint32_t kProbOne = 1u << kProbBits;
-// The clamp keeps a nearly certain decision from becoming free, which bounds
-// how many points a payload byte can hold (kMaxPointsPerPayloadByte).
-constexpr uint32_t kProbMin = 64;
+// The clamp (probabilities within [2^-7, 1 - 2^-7]) keeps a nearly certain
+// decision from becoming free, which bounds how many points a payload byte
+// can hold (kMaxPointsPerPayloadByte) and so what a crafted file of a given
+// size can make the decoder allocate. It costs under 0.1% in size.
+constexpr uint32_t kProbMin = 512;
 constexpr uint32_t kProbMax = kProbOne - kProbMin;
 constexpr uint32_t kTopValue = 1u << 24;
 // Adaptation slows from 1/2 to 1/2^kMaxShift as a context sees more bits:
@@ -222,9 +224,9 @@ class UintModel {
     uint64_t v = 1;
     for (int i = n - 1; i >= 0; --i) {
       const int depth = n - 1 - i;  // 0 for the bit below the leading one
-      BitModel& model =
-          depth < 2 ? m[(v & ((1u << depth) - 1)) + (1u << depth) - 1]
-                    : m[3 + i];
+      BitModel& model = depth < 2
+                            ? m[(v & ((1u << depth) - 1)) + (1u << depth) - 1]
+                            : m[3 + i];
       v = (v << 1) | static_cast<uint64_t>(coder.Bit(model, (u >> i) & 1));
     }
     if (v - 1 > max_value_) {
@@ -325,13 +327,12 @@ class NeighbourGrid {
       ++shift_;
     }
     cols_ = (max_qx >> shift_) + 1;
-    rows_ = (max_qy >> shift_) + 1;
-    cells_.resize(static_cast<size_t>(cols_) * rows_);
+    cells_.resize(static_cast<size_t>(cols_) * ((max_qy >> shift_) + 1));
   }
 
   void Add(uint32_t qx, uint32_t qy, uint32_t index) {
-    Cell& cell = cells_[static_cast<size_t>(qy >> shift_) * cols_ +
-                        (qx >> shift_)];
+    Cell& cell =
+        cells_[static_cast<size_t>(qy >> shift_) * cols_ + (qx >> shift_)];
     cell.index[cell.count % kPerCell] = index;
     ++cell.count;
   }
@@ -357,19 +358,21 @@ class NeighbourGrid {
     uint32_t count = 0;
   };
   int shift_ = 0;
-  uint32_t cols_ = 1, rows_ = 1;
+  uint32_t cols_ = 1;
   std::vector<Cell> cells_;
 };
 
 // Buckets of expected residual size: 0, 1-2, 3-6, 7-14, ..., 127+.
 constexpr int kActivityBuckets = 8;
-int ActivityBucket(int v) { return std::min(kActivityBuckets - 1, FloorLog2(v + 1)); }
+int ActivityBucket(int v) {
+  return std::min(kActivityBuckets - 1, FloorLog2(v + 1));
+}
 
 // Division rounded to the nearest integer (halves up), den > 0.
 int64_t RoundDiv(int64_t num, int64_t den) {
-  const int64_t q = num / den, r = num % den;
   // Floor first (C++ truncates toward zero), then round.
-  const int64_t floor_q = (r != 0 && r < 0) ? q - 1 : q;
+  const int64_t q = num / den;
+  const int64_t floor_q = num % den < 0 ? q - 1 : q;
   const int64_t floor_r = num - floor_q * den;
   return 2 * floor_r >= den ? floor_q + 1 : floor_q;
 }
@@ -435,8 +438,9 @@ class ColourModel {
         int lo = 255, hi = 0;
         for (int k = 0; k < std::min(num_near, kIdw); ++k) {
           const int64_t w = std::max<int64_t>(
-              1, (int64_t{1} << 24) /
-                     static_cast<int64_t>(near[k].d2 + kGridPerPx * kGridPerPx));
+              1,
+              (int64_t{1} << 24) /
+                  static_cast<int64_t>(near[k].d2 + kGridPerPx * kGridPerPx));
           const int v = points[near[k].index].rgb[c];
           sum += w * v;
           weights += w;
@@ -452,31 +456,34 @@ class ColourModel {
         for (int k = 0; k < num_near; ++k) {
           num += plane.weight[k] * points[near[k].index].rgb[c];
         }
-        guess[kPlane] = static_cast<int>(std::clamp<int64_t>(
-            RoundDiv(num, plane.denominator), 0, 255));
+        guess[kPlane] = static_cast<int>(
+            std::clamp<int64_t>(RoundDiv(num, plane.denominator), 0, 255));
         have[kPlane] = true;
       }
       int64_t sum = 0, weights = 0;
       for (int k = 0; k < kNumPredictors; ++k) {
         if (!have[k]) continue;
-        const int64_t w = (int64_t{1} << 40) / ((error_[c][k] + 1) * (error_[c][k] + 1));
+        const int64_t w =
+            (int64_t{1} << 40) / ((error_[c][k] + 1) * (error_[c][k] + 1));
         sum += w * guess[k];
         weights += w;
       }
-      int prediction = static_cast<int>(RoundDiv(sum, weights));
-      int with_green = prediction;
+      const int plain = static_cast<int>(RoundDiv(sum, weights));
+      int prediction = plain;
+      int with_green = plain;
       if (c != 1) {
-        with_green = std::clamp(prediction + green_residual, 0, 255);
+        with_green = std::clamp(plain + green_residual, 0, 255);
         const int64_t wa = (green_error_[c] + 1) * (green_error_[c] + 1);
         const int64_t wb = (plain_error_[c] + 1) * (plain_error_[c] + 1);
         prediction = static_cast<int>(
-            RoundDiv(int64_t{prediction} * wa + int64_t{with_green} * wb, wa + wb));
+            RoundDiv(int64_t{plain} * wa + int64_t{with_green} * wb, wa + wb));
       }
 
       const int context =
-c == 1 ? ActivityBucket(spread) : ActivityBucket((spread + 3 * std::abs(green_residual)) / 2)
-      const int residual = residual_[c][context].Code(
-          coder, Wrap(int{p.rgb[c]} - prediction));
+          c == 1 ? ActivityBucket(spread)
+                 : ActivityBucket((spread + 3 * std::abs(green_residual)) / 2);
+      const int residual =
+          residual_[c][context].Code(coder, Wrap(int{p.rgb[c]} - prediction));
       const int value = (prediction + residual) & 0xFF;
       if constexpr (Coder::kDecoding) p.rgb[c] = static_cast<uint8_t>(value);
       if (c == 1) green_residual = Wrap(value - prediction);
@@ -486,7 +493,7 @@ c == 1 ? ActivityBucket(spread) : ActivityBucket((spread + 3 * std::abs(green_re
       }
       if (c != 1) {
         Track(green_error_[c], value - with_green);
-        Track(plain_error_[c], value - (with_green - green_residual));
+        Track(plain_error_[c], value - plain);
       }
     }
     grid_.Add(p.qx, p.qy, static_cast<uint32_t>(i));
@@ -567,6 +574,9 @@ void CodePoints(Coder& coder, int width, int height, size_t num_points,
                 std::vector<QuantizedPoint>& points) {
   const auto max_qx = static_cast<uint32_t>(width) * kGridPerPx;
   const auto max_qy = static_cast<uint32_t>(height) * kGridPerPx;
+  // Whether the next point shares the row depends on how much of the row is
+  // left after the previous one, so the row step is coded in contexts of
+  // where the previous point lies, in eighths of the width.
   constexpr int kRowStepContexts = 8;
   std::vector<UintModel> row_step(kRowStepContexts, UintModel(max_qy));
   UintModel column_step(max_qx);
@@ -580,13 +590,15 @@ void CodePoints(Coder& coder, int width, int height, size_t num_points,
       points.emplace_back();
     }
     QuantizedPoint& p = points[i];
-    const auto where = static_cast<size_t>(uint64_t{previous_qx} * kRowStepContexts / (uint64_t{max_qx} + 1));
+    const auto where = static_cast<size_t>(
+        uint64_t{previous_qx} * kRowStepContexts / (uint64_t{max_qx} + 1));
     const uint32_t dy = row_step[where].Code(coder, p.qy - previous_qy);
     if (dy > max_qy - previous_qy) coder.Fail("a point lies below the image");
     p.qy = previous_qy + std::min(dy, max_qy - previous_qy);
     if (i > 0 && dy == 0) {
       const uint32_t dx = column_step.Code(coder, p.qx - previous_qx);
-      if (dx > max_qx - previous_qx) coder.Fail("a point lies right of the image");
+      if (dx > max_qx - previous_qx)
+        coder.Fail("a point lies right of the image");
       p.qx = previous_qx + std::min(dx, max_qx - previous_qx);
     } else {
       const uint32_t qx = column.Code(coder, p.qx);
@@ -609,12 +621,14 @@ constexpr size_t kHeaderBytes = 17;
 constexpr size_t kCrcBytes = 4;
 constexpr int kMaxSide = 65535;
 // Each point costs at least five coded decisions (row step, column, three
-// colour zero flags) of at least -log2(kProbMax / 2^16) bits each, so a payload
-// byte can hold at most ~1140 points; a larger count is corrupt.
-constexpr uint64_t kMaxPointsPerPayloadByte = 2048;
+// colour zero flags) of at least -log2(1 - 2^-7) = 0.0113 bits each, and an
+// L-byte payload that ends cleanly carries at most 8 L bits, so it holds at
+// most ~141 L points; a larger count is corrupt (or crafted).
+constexpr uint64_t kMaxPointsPerPayloadByte = 256;
 
 void PutLe(std::string& out, uint64_t v, int bytes) {
-  for (int i = 0; i < bytes; ++i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
+  for (int i = 0; i < bytes; ++i)
+    out.push_back(static_cast<char>((v >> (8 * i)) & 0xFF));
 }
 uint64_t GetLe(const uint8_t* p, int bytes) {
   uint64_t v = 0;
@@ -625,7 +639,8 @@ uint64_t GetLe(const uint8_t* p, int bytes) {
 // OK, or the rule `image` breaks, starting with "PointImage.".
 Status CheckPointImage(const PointImage& image) {
   for (const auto& [name, value] :
-       {std::pair<const char*, int>{"width", image.width}, {"height", image.height}}) {
+       {std::pair<const char*, int>{"width", image.width},
+        {"height", image.height}}) {
     if (value < 1 || value > kMaxSide) {
       return InvalidArgument(std::string("PointImage.") + name + " = " +
                              std::to_string(value) + " is outside [1, 65535]");
@@ -666,14 +681,17 @@ std::string EncodePointImage(const PointImage& image) {
   std::vector<internal::QuantizedPoint> points(image.points.size());
   for (size_t i = 0; i < points.size(); ++i) {
     const ColoredPoint& p = image.points[i];
-    points[i].qx = static_cast<uint32_t>(std::llround(p.x * internal::kGridPerPx));
-    points[i].qy = static_cast<uint32_t>(std::llround(p.y * internal::kGridPerPx));
+    points[i].qx =
+        static_cast<uint32_t>(std::llround(p.x * internal::kGridPerPx));
+    points[i].qy =
+        static_cast<uint32_t>(std::llround(p.y * internal::kGridPerPx));
     points[i].rgb = {p.r, p.g, p.b};
   }
   std::sort(points.begin(), points.end());
 
   internal::RangeEncoder encoder;
-  internal::CodePoints(encoder, image.width, image.height, points.size(), points);
+  internal::CodePoints(encoder, image.width, image.height, points.size(),
+                       points);
   const std::string payload = encoder.Finish();
 
   std::string out(internal::kMagic, sizeof(internal::kMagic));
@@ -683,10 +701,10 @@ std::string EncodePointImage(const PointImage& image) {
   internal::PutLe(out, points.size(), 4);
   internal::PutLe(out, payload.size(), 4);
   out += payload;
-  internal::PutLe(out,
-                  internal::Crc32(reinterpret_cast<const uint8_t*>(out.data()),
-                                  out.size()),
-                  4);
+  internal::PutLe(
+      out,
+      internal::Crc32(reinterpret_cast<const uint8_t*>(out.data()), out.size()),
+      4);
   return out;
 }
 
@@ -700,14 +718,16 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
   const size_t size = bytes.size();
 
   if (size == 0) {
-    return DataLoss(prefix + "the file is empty; pass a .dpp file written by "
-                             "parsimony's DPP compression");
+    return DataLoss(prefix +
+                    "the file is empty; pass a .dpp file written by "
+                    "parsimony's DPP compression");
   }
   const size_t magic_bytes = std::min(size, sizeof(internal::kMagic));
   if (bytes.compare(0, magic_bytes, internal::kMagic, magic_bytes) != 0) {
-    return DataLoss(prefix + "not a .dpp file (it does not start with "
-                             "\"PDPP\"); pass a file written by parsimony's "
-                             "DPP compression");
+    return DataLoss(prefix +
+                    "not a .dpp file (it does not start with "
+                    "\"PDPP\"); pass a file written by parsimony's "
+                    "DPP compression");
   }
   if (size >= 5 && data[4] != internal::kVersion) {
     if (data[4] > internal::kVersion) {
@@ -716,8 +736,9 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
           std::to_string(data[4]) +
           ", this build reads version 1); read it with a newer parsimony");
     }
-    return DataLoss(prefix + "format version 0 does not exist; the file is "
-                             "corrupt, re-create it");
+    return DataLoss(prefix +
+                    "format version 0 does not exist; the file is "
+                    "corrupt, re-create it");
   }
   if (size < kHeaderBytes + kCrcBytes) {
     return DataLoss(prefix + "the file is truncated (" + std::to_string(size) +
@@ -748,15 +769,15 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
     }
     return DataLoss(prefix + "the file has " + std::to_string(size - expected) +
                     " unexpected bytes after its end at byte " +
-                    std::to_string(expected) +
-                    "; re-create or re-copy it");
+                    std::to_string(expected) + "; re-create or re-copy it");
   }
   const uint32_t stored_crc =
       static_cast<uint32_t>(internal::GetLe(data + size - kCrcBytes, 4));
   const uint32_t crc = internal::Crc32(data, size - kCrcBytes);
   if (crc != stored_crc) {
-    return DataLoss(prefix + "the checksum does not match (the file is "
-                             "corrupt); re-create or re-copy it");
+    return DataLoss(prefix +
+                    "the checksum does not match (the file is "
+                    "corrupt); re-create or re-copy it");
   }
   if (count > internal::kMaxPointsPerPayloadByte * payload_bytes) {
     return DataLoss(prefix + "the header gives " + std::to_string(count) +
@@ -772,8 +793,9 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
   internal::RangeDecoder decoder(data + kHeaderBytes, payload_bytes);
   internal::CodePoints(decoder, width, height, count, points);
   if (decoder.failed() || !decoder.EndedCleanly()) {
-    const std::string what =
-        decoder.failed() ? decoder.error() : "it does not end where its length says";
+    const std::string what = decoder.failed()
+                                 ? decoder.error()
+                                 : "it does not end where its length says";
     return DataLoss(prefix + "the point data is corrupt (" + what +
                     ", near point " + std::to_string(points.size()) + " of " +
                     std::to_string(count) + "); re-create the file");

@@ -17,13 +17,17 @@
 // Payload. Coordinates are quantized to a grid of 1/4 px: qx = round(4 x) in
 // [0, 4 width], qy = round(4 y) in [0, 4 height]; colours are stored exactly.
 // Points are coded in raster order of (qy, qx): the row step qy - qy_prev,
-// then qx - qx_prev within the same row or qx itself on a new row, then each
-// colour channel as its difference (mod 256) from a prediction made from the
-// points already coded (nearby points and the previous point, weighted by how
-// well each has predicted so far). Every number is binarized Exp-Golomb-style
-// and each binary decision is coded by an adaptive binary range coder with its
-// own probability per field, bit position and local colour activity.
-// A smooth image of 3000 points on 512 x 512 takes about 3.5 bytes per point.
+// then qx - qx_prev within the same row or qx itself on a new row, then the
+// colour channels (green, red, blue), each as its difference (mod 256) from a
+// prediction made from the points already coded: a blend of the previous
+// point's colour, an inverse-distance average of the 3 nearest coded points
+// and a least-squares plane through the 6 nearest, weighted by how well each
+// has predicted lately; red and blue may add green's residual. Numbers are
+// binarized Exp-Golomb style and every binary decision is coded by an
+// adaptive binary range coder, with a probability per field, bit position and
+// local colour activity. Sizes measured for 3000 points on 512 x 512: about
+// 1.54 bytes per point for the positions; about 3.0 bytes per point in all for
+// a smooth image, 4.1 for colours sampled from a photograph.
 #ifndef PARSIMONY_IO_DPP_FORMAT_H_
 #define PARSIMONY_IO_DPP_FORMAT_H_
 
@@ -60,7 +64,7 @@ inline constexpr int64_t kMaxDppPoints = int64_t{1} << 24;
 // nearest multiple of 1/4 px (an error of at most 1/8 px per coordinate).
 // Preconditions (CHECKed; WritePointImage reports them as a Status instead):
 // width and height in [1, 65535], at most kMaxDppPoints points, every x finite
-// and rounding into [0, width] (so x in [-1/8, width + 1/8)), likewise y.
+// and rounding into [0, width] (x in (-1/8, width + 1/8)), likewise y.
 // Deterministic: the bytes do not depend on the order of `image.points`.
 // Thread-safe.
 std::string EncodePointImage(const PointImage& image);
@@ -76,8 +80,10 @@ std::string EncodePointImage(const PointImage& image);
 //                     the payload can hold, coordinates outside the image);
 //   kInvalidArgument  a format version this build does not read (a file
 //                     written by a newer parsimony).
-// Never reads outside `bytes`; memory is O(point count), and the count is
-// checked against the payload length before anything is allocated.
+// Never reads outside `bytes`. Memory is O(point count), and the count is
+// checked against the payload length before anything is allocated (a payload
+// byte holds at most 256 points), so a corrupt or crafted count cannot make
+// it allocate more than about 12 KB per byte of input.
 // Thread-safe.
 StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                                       const std::string& name_for_messages);

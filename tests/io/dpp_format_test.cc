@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <random>
 #include <string>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "tests/io/temp_dir.h"
@@ -31,9 +33,10 @@ auto Key(const ColoredPoint& p) {
 std::vector<ColoredPoint> Expected(const std::vector<ColoredPoint>& points) {
   std::vector<ColoredPoint> q;
   for (const ColoredPoint& p : points) q.push_back(Quantized(p));
-  std::sort(q.begin(), q.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
-    return Key(a) < Key(b);
-  });
+  std::sort(q.begin(), q.end(),
+            [](const ColoredPoint& a, const ColoredPoint& b) {
+              return Key(a) < Key(b);
+            });
   return q;
 }
 
@@ -56,9 +59,10 @@ std::vector<ColoredPoint> RandomPositions(int n, int width, int height,
 // Colours of a smooth image: a low-frequency field per channel plus a random
 // walk of small steps along the points' raster order (what a fit leaves).
 void SmoothColours(std::vector<ColoredPoint>& points, std::mt19937& rng) {
-  std::sort(points.begin(), points.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
-    return Key(Quantized(a)) < Key(Quantized(b));
-  });
+  std::sort(points.begin(), points.end(),
+            [](const ColoredPoint& a, const ColoredPoint& b) {
+              return Key(Quantized(a)) < Key(Quantized(b));
+            });
   std::uniform_int_distribution<int> step(-1, 1);
   int walk[3] = {0, 0, 0};
   for (ColoredPoint& p : points) {
@@ -78,9 +82,10 @@ void SmoothColours(std::vector<ColoredPoint>& points, std::mt19937& rng) {
 // Colours that follow the coding (raster) order rather than the position: a
 // random walk with steps of up to 2 per channel.
 void RandomWalkColours(std::vector<ColoredPoint>& points, std::mt19937& rng) {
-  std::sort(points.begin(), points.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
-    return Key(Quantized(a)) < Key(Quantized(b));
-  });
+  std::sort(points.begin(), points.end(),
+            [](const ColoredPoint& a, const ColoredPoint& b) {
+              return Key(Quantized(a)) < Key(Quantized(b));
+            });
   std::uniform_int_distribution<int> step(-2, 2);
   int c[3] = {90, 128, 170};
   for (ColoredPoint& p : points) {
@@ -133,7 +138,8 @@ std::string WithValidCrc(std::string bytes) {
   bytes.resize(bytes.size() - 4);
   const uint32_t crc = internal::Crc32(
       reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
-  for (int i = 0; i < 4; ++i) bytes.push_back(static_cast<char>((crc >> (8 * i)) & 0xFF));
+  for (int i = 0; i < 4; ++i)
+    bytes.push_back(static_cast<char>((crc >> (8 * i)) & 0xFF));
   return bytes;
 }
 
@@ -142,15 +148,18 @@ TEST(Crc32Test, MatchesTheStandardCheckValue) {
   const auto* data = reinterpret_cast<const uint8_t*>(text.data());
   EXPECT_EQ(internal::Crc32(data, text.size()), 0xCBF43926u);
   EXPECT_EQ(internal::Crc32(data, 0), 0u);
-  EXPECT_EQ(internal::Crc32(data + 4, 5, internal::Crc32(data, 4)), 0xCBF43926u);
+  EXPECT_EQ(internal::Crc32(data + 4, 5, internal::Crc32(data, 4)),
+            0xCBF43926u);
 }
 
 TEST(DppFormatTest, RoundTripsSmoothImageCompactly) {
   const PointImage image = SmoothImage(3000, 1);
   const std::string bytes = EncodePointImage(image);
-  const double per_point = static_cast<double>(bytes.size()) / image.points.size();
-  std::printf("smooth image: 3000 points on 512 x 512 -> %zu bytes, %.3f bytes/point\n",
-              bytes.size(), per_point);
+  const double per_point =
+      static_cast<double>(bytes.size()) / image.points.size();
+  std::printf(
+      "smooth image: 3000 points on 512 x 512 -> %zu bytes, %.3f bytes/point\n",
+      bytes.size(), per_point);
   EXPECT_LE(per_point, 4.0);
   ExpectRoundTrip(image, bytes);
 
@@ -158,9 +167,10 @@ TEST(DppFormatTest, RoundTripsSmoothImageCompactly) {
   StatusOr<PointImage> decoded = DecodePointImage(bytes, kName);
   ASSERT_TRUE(decoded.ok());
   std::vector<ColoredPoint> originals = image.points;
-  std::sort(originals.begin(), originals.end(), [](const ColoredPoint& a, const ColoredPoint& b) {
-    return Key(Quantized(a)) < Key(Quantized(b));
-  });
+  std::sort(originals.begin(), originals.end(),
+            [](const ColoredPoint& a, const ColoredPoint& b) {
+              return Key(Quantized(a)) < Key(Quantized(b));
+            });
   for (size_t i = 0; i < originals.size(); ++i) {
     EXPECT_LE(std::abs(decoded->points[i].x - originals[i].x), 0.125);
     EXPECT_LE(std::abs(decoded->points[i].y - originals[i].y), 0.125);
@@ -175,9 +185,12 @@ TEST(DppFormatTest, RoundTripsRandomWalkColoursCompactly) {
   image.points = RandomPositions(3000, 512, 512, rng);
   RandomWalkColours(image.points, rng);
   const std::string bytes = EncodePointImage(image);
-  const double per_point = static_cast<double>(bytes.size()) / image.points.size();
-  std::printf("random-walk colours: 3000 points on 512 x 512 -> %zu bytes, %.3f bytes/point\n",
-              bytes.size(), per_point);
+  const double per_point =
+      static_cast<double>(bytes.size()) / image.points.size();
+  std::printf(
+      "random-walk colours: 3000 points on 512 x 512 -> %zu bytes, %.3f "
+      "bytes/point\n",
+      bytes.size(), per_point);
   EXPECT_LE(per_point, 6.0);
   ExpectRoundTrip(image, bytes);
 }
@@ -221,8 +234,11 @@ TEST(DppFormatTest, RoundTripsCornersEdgesAndExtremeSizes) {
     image.width = width;
     image.height = height;
     const double w = width, h = height;
-    image.points = {{0, 0, 0, 0, 0},       {w, 0, 255, 255, 255}, {0, h, 1, 2, 3},
-                    {w, h, 255, 0, 128},   {w / 2, h / 2, 9, 9, 9},
+    image.points = {{0, 0, 0, 0, 0},
+                    {w, 0, 255, 255, 255},
+                    {0, h, 1, 2, 3},
+                    {w, h, 255, 0, 128},
+                    {w / 2, h / 2, 9, 9, 9},
                     {w + 0.12, -0.12, 7, 7, 7}};  // rounds onto the corner
     SCOPED_TRACE(std::to_string(width) + " x " + std::to_string(height));
     ExpectRoundTrip(image, EncodePointImage(image));
@@ -249,7 +265,8 @@ TEST(DppFormatTest, WritesAndReadsAFile) {
 
   const Status missing = ReadPointImage(dir.File("missing.dpp")).status();
   EXPECT_EQ(missing.code(), StatusCode::kNotFound);
-  const Status foreign = ReadPointImage(dir.Write("foreign.dpp", "GIF89a....")).status();
+  const Status foreign =
+      ReadPointImage(dir.Write("foreign.dpp", "GIF89a....")).status();
   EXPECT_EQ(foreign.code(), StatusCode::kDataLoss);
   ExpectOneLineNaming(foreign, "foreign.dpp");
 }
@@ -279,7 +296,8 @@ TEST(DppFormatTest, WriteRejectsInvalidImagesNamingTheField) {
   for (const Case& c : cases) {
     const Status status = WritePointImage(path, c.image);
     EXPECT_EQ(status.code(), StatusCode::kInvalidArgument) << c.expect;
-    EXPECT_NE(status.message().find(c.expect), std::string::npos) << status.message();
+    EXPECT_NE(status.message().find(c.expect), std::string::npos)
+        << status.message();
     ExpectOneLineNaming(status, "bad.dpp");
   }
   EXPECT_FALSE(std::filesystem::exists(path));
@@ -289,10 +307,12 @@ TEST(DppFormatTest, EveryTruncationFailsCleanly) {
   const std::string bytes = EncodePointImage(SmoothImage(3000, 7));
   for (size_t n = 0; n < bytes.size(); ++n) {
     const Status status = DecodePointImage(bytes.substr(0, n), kName).status();
-    ASSERT_EQ(status.code(), StatusCode::kDataLoss) << n << ": " << status.message();
+    ASSERT_EQ(status.code(), StatusCode::kDataLoss)
+        << n << ": " << status.message();
     ExpectOneLineNaming(status, kName);
     if (n > 0) {
-      EXPECT_NE(status.message().find("truncated"), std::string::npos) << status.message();
+      EXPECT_NE(status.message().find("truncated"), std::string::npos)
+          << status.message();
     }
   }
 }
@@ -314,7 +334,8 @@ TEST(DppFormatTest, TrailingBytesAreRejected) {
   const std::string bytes = EncodePointImage(SmoothImage(100, 9));
   const Status status = DecodePointImage(bytes + "x", kName).status();
   EXPECT_EQ(status.code(), StatusCode::kDataLoss);
-  EXPECT_NE(status.message().find("unexpected bytes"), std::string::npos) << status.message();
+  EXPECT_NE(status.message().find("unexpected bytes"), std::string::npos)
+      << status.message();
   ExpectOneLineNaming(status, kName);
 }
 
@@ -324,16 +345,19 @@ TEST(DppFormatTest, WrongMagicAndNewerVersionGiveTheDocumentedMessages) {
   png.replace(0, 4, "\x89PNG");
   const Status not_dpp = DecodePointImage(png, kName).status();
   EXPECT_EQ(not_dpp.code(), StatusCode::kDataLoss);
-  EXPECT_NE(not_dpp.message().find("not a .dpp file"), std::string::npos) << not_dpp.message();
+  EXPECT_NE(not_dpp.message().find("not a .dpp file"), std::string::npos)
+      << not_dpp.message();
   ExpectOneLineNaming(not_dpp, kName);
 
   std::string newer = bytes;
   newer[4] = 99;
   const Status version = DecodePointImage(WithValidCrc(newer), kName).status();
   EXPECT_EQ(version.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(version.message().find("written by a newer parsimony"), std::string::npos)
+  EXPECT_NE(version.message().find("written by a newer parsimony"),
+            std::string::npos)
       << version.message();
-  EXPECT_NE(version.message().find("version 99"), std::string::npos) << version.message();
+  EXPECT_NE(version.message().find("version 99"), std::string::npos)
+      << version.message();
   ExpectOneLineNaming(version, kName);
 }
 
@@ -352,11 +376,26 @@ TEST(DppFormatTest, AbsurdHeadersAreRejectedBeforeAllocating) {
   for (const Case& c : cases) {
     std::string crafted = bytes;
     crafted.replace(c.offset, c.field.size(), c.field);
-    const Status status = DecodePointImage(WithValidCrc(crafted), kName).status();
+    const Status status =
+        DecodePointImage(WithValidCrc(crafted), kName).status();
     EXPECT_EQ(status.code(), StatusCode::kDataLoss) << c.expect;
-    EXPECT_NE(status.message().find(c.expect), std::string::npos) << status.message();
+    EXPECT_NE(status.message().find(c.expect), std::string::npos)
+        << status.message();
     ExpectOneLineNaming(status, kName);
   }
+}
+
+TEST(DppFormatTest, CheapestValidFilesPassTheCountCheck) {
+  // Identical points are the cheapest to code; the decoder's bound on points
+  // per payload byte must still admit them.
+  PointImage image;
+  image.width = 64;
+  image.height = 64;
+  image.points.assign(200000, ColoredPoint{0, 0, 0, 0, 0});
+  const std::string bytes = EncodePointImage(image);
+  std::printf("200000 identical points -> %zu bytes (%.1f points/byte)\n",
+              bytes.size(), 200000.0 / (bytes.size() - 21));
+  ExpectRoundTrip(image, bytes);
 }
 
 TEST(DppFormatTest, GarbagePayloadWithValidChecksumFailsCleanly) {
@@ -370,9 +409,11 @@ TEST(DppFormatTest, GarbagePayloadWithValidChecksumFailsCleanly) {
     std::string crafted = bytes;
     const size_t first = 17 + static_cast<size_t>(trial) % (bytes.size() - 21);
     for (size_t i = first; i < bytes.size() - 4; ++i) {
-      if (trial % 2 == 0 || i == first) crafted[i] = static_cast<char>(byte(rng));
+      if (trial % 2 == 0 || i == first)
+        crafted[i] = static_cast<char>(byte(rng));
     }
-    StatusOr<PointImage> decoded = DecodePointImage(WithValidCrc(crafted), kName);
+    StatusOr<PointImage> decoded =
+        DecodePointImage(WithValidCrc(crafted), kName);
     if (!decoded.ok()) {
       ++failures;
       EXPECT_EQ(decoded.status().code(), StatusCode::kDataLoss);
