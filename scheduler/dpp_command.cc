@@ -23,14 +23,18 @@ uint8_t ToByte(double v) {
 class DppCompressCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
+    flags_ = &flags;  // outlives every Run: it is the command line's parser
     flags.AddDouble("alpha", &options_.model.alpha,
                     "simplicity against fidelity, in (0, 1): higher gives fewer points");
     flags.AddDouble("poisson", &options_.model.poisson,
                     "Poisson parameter λ of the point prior |p|/λ (> 0)");
     flags.AddInt("proposals", &options_.proposals, "proposals of the annealing");
+    flags.AddInt("points", &points_,
+                 "at most this many points (a size target; α then defaults to 1e-5); -1: no cap");
     flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas");
   }
   Status CheckOptions() const override {
+    if (points_ < -1) return InvalidArgument("option --points must be -1 (no cap) or >= 0");
     const Status s = options_.Check();
     if (!s.ok() && s.message().find("alpha") != std::string::npos) {
       return InvalidArgument("option --alpha = " + std::to_string(options_.model.alpha) +
@@ -42,6 +46,10 @@ class DppCompressCommand final : public Command {
     StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     dpp::CompressRunOptions o = options_;
+    if (points_ >= 0) {
+      o.model.max_points = points_;
+      if (!flags_->WasSet("alpha")) o.model.alpha = 1e-5;
+    }
     o.seed = ctx.seed;
     o.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
@@ -86,6 +94,8 @@ class DppCompressCommand final : public Command {
 
  private:
   dpp::CompressRunOptions options_;
+  int points_ = -1;
+  const FlagParser* flags_ = nullptr;
 };
 
 class DppDecompressCommand final : public Command {

@@ -62,6 +62,8 @@ Status CompressionOptions::Check() const {
     err << "CompressionOptions.poisson = " << poisson << " must be > 0";
   } else if (!(relocation_radius_px > 0)) {
     err << "CompressionOptions.relocation_radius_px = " << relocation_radius_px << " must be > 0";
+  } else if (max_points < -1) {
+    err << "CompressionOptions.max_points = " << max_points << " must be -1 (no cap) or >= 0";
   } else if (!(color_sigma > 0)) {
     err << "CompressionOptions.color_sigma = " << color_sigma << " must be > 0";
   } else {
@@ -341,6 +343,11 @@ Proposal CompressionModel::Propose(Rng& rng) {
 Proposal CompressionModel::ProposeBirth(Rng& rng) {
   Proposal p;
   p.move = kBirth;
+  const int cap = problem_->options.max_points;
+  if (cap >= 0 && num_points() >= cap) {
+    p.feasible = false;
+    return p;
+  }
   const int pixel = problem_->births.Sample(rng);
   const int w = problem_->width;
   // Two statements: the order of argument evaluation is unspecified, and

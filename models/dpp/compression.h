@@ -42,6 +42,10 @@ struct CompressionOptions {
   // Standard deviation of color proposals around the optimum, in [0, 1]
   // units; > 0.
   double color_sigma = 1.0 / 512;
+  // At most this many points besides the four corners (births beyond are
+  // refused: the chain lives on configurations of at most this size); -1:
+  // no cap. With a small α this sizes a file for a byte budget.
+  int max_points = -1;
 
   Status Check() const;
 };

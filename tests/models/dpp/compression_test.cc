@@ -127,3 +127,21 @@ TEST(CompressionQualityTest, FewerPointsAsAlphaGrows) {
 
 }  // namespace
 }  // namespace parsimony::models::dpp
+
+namespace parsimony::models::dpp {
+namespace {
+
+TEST(CompressionTest, PointCapBoundsTheConfiguration) {
+  CompressRunOptions o;
+  o.model.alpha = 1e-5;  // the prior alone would add many more
+  o.model.max_points = 20;
+  o.proposals = 20000;
+  SerialExecutor executor;
+  auto result = CompressImage(Synthetic(64, 5), o, executor);
+  ASSERT_TRUE(result.ok());
+  EXPECT_LE(result->points.size(), 24u);  // 20 + the four corners
+  EXPECT_GE(result->points.size(), 20u);
+}
+
+}  // namespace
+}  // namespace parsimony::models::dpp

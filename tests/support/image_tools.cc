@@ -1,0 +1,98 @@
+// Small tools for the benchmarks (scripts/bench/compress.sh):
+//   parsimony_image_tool make clipart|studio OUT.png [--size N] [--seed S]
+//   parsimony_image_tool compare A B        prints "SSIM PSNR" (A and B of one size)
+//   parsimony_image_tool convert A B        re-encodes A in B's format (by extension)
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/rng.h"
+#include "tests/support/metrics.h"
+
+namespace {
+
+// Flat colour regions and linear gradients with hard edges: what the DPP
+// codec's piecewise-linear model suits best.
+cv::Mat Clipart(int size, uint64_t seed) {
+  parsimony::Rng rng(seed);
+  cv::Mat img(size, size, CV_8UC3);
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(200 - 120 * y / size, 150 + 80 * x / size, 60 + 100 * y / size);
+    }
+  }
+  for (int i = 0; i < 7; ++i) {
+    const cv::Point c(rng.Uniform(0.15, 0.85) * size, rng.Uniform(0.15, 0.85) * size);
+    const int r = static_cast<int>(rng.Uniform(0.06, 0.16) * size);
+    const cv::Scalar color(rng.Uniform(0, 255), rng.Uniform(0, 255), rng.Uniform(0, 255));
+    if (i % 2 == 0) {
+      cv::circle(img, c, r, color, -1, cv::LINE_AA);
+    } else {
+      std::vector<cv::Point> poly;
+      for (int k = 0; k < 4; ++k) {
+        const double a = rng.Uniform(0, 2 * M_PI);
+        poly.emplace_back(c.x + r * std::cos(a), c.y + r * std::sin(a));
+      }
+      cv::fillPoly(img, std::vector<std::vector<cv::Point>>{poly}, color, cv::LINE_AA);
+    }
+  }
+  return img;
+}
+
+// Soft light, soft shadows, a little sensor noise: a studio shot.
+cv::Mat Studio(int size, uint64_t seed) {
+  parsimony::Rng rng(seed);
+  cv::Mat img = Clipart(size, seed + 1);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), size / 60.0);
+  cv::Mat f;
+  img.convertTo(f, CV_32FC3);
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const double light = 0.75 + 0.25 * std::cos(3.0 * x / size) * std::cos(2.0 * y / size);
+      cv::Vec3f& p = f.at<cv::Vec3f>(y, x);
+      for (int c = 0; c < 3; ++c) p[c] = static_cast<float>(p[c] * light + rng.Normal(0, 2.0));
+    }
+  }
+  f.convertTo(img, CV_8UC3);
+  return img;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const std::string verb = argc > 1 ? argv[1] : "";
+  if (verb == "make" && argc >= 4) {
+    int size = 512;
+    uint64_t seed = 1;
+    for (int i = 4; i + 1 < argc; i += 2) {
+      const std::string flag = argv[i];
+      if (flag == "--size") size = std::atoi(argv[i + 1]);
+      if (flag == "--seed") seed = std::strtoull(argv[i + 1], nullptr, 10);
+    }
+    const std::string kind = argv[2];
+    const cv::Mat img = kind == "studio" ? Studio(size, seed) : Clipart(size, seed);
+    return cv::imwrite(argv[3], img) ? 0 : 1;
+  }
+  if (verb == "convert" && argc == 4) {  // by extension: .ppm, .png, ...
+    const cv::Mat a = cv::imread(argv[2], cv::IMREAD_COLOR);
+    return !a.empty() && cv::imwrite(argv[3], a) ? 0 : 1;
+  }
+  if (verb == "compare" && argc == 4) {
+    const cv::Mat a = cv::imread(argv[2], cv::IMREAD_COLOR), b = cv::imread(argv[3], cv::IMREAD_COLOR);
+    if (a.empty() || b.empty() || a.size() != b.size()) {
+      std::fprintf(stderr, "cannot compare %s and %s\n", argv[2], argv[3]);
+      return 1;
+    }
+    std::printf("%.4f %.2f\n", parsimony::testing::Ssim(a, b), parsimony::testing::Psnr(a, b));
+    return 0;
+  }
+  std::fprintf(stderr,
+               "usage: %s make clipart|studio OUT.png [--size N] [--seed S]\n"
+               "       %s compare A B\n",
+               argv[0], argv[0]);
+  return 2;
+}
