@@ -5,7 +5,7 @@
 # SSIM and PSNR of the decoded image. Results: docs/BENCHMARKS.md.
 #   scripts/bench/compress.sh [OUT_DIR] [BUDGETS_KB] [IMAGES]
 #   e.g. scripts/bench/compress.sh out/bench/compress "2 4 8 16" "clipart studio photo"
-# "photo" uses ../shared/data/compress/kodim01.png when it is there (not part
+# "photo" uses ../shared/data/compress/kodak/kodim01.png when it is there (not part
 # of the repository); generated images otherwise.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
@@ -41,8 +41,8 @@ for name in $IMAGES; do
   in="$OUT/$name.png"
   case $name in
     photo)
-      if [ -f ../shared/data/compress/kodim01.png ]; then
-        $TOOL convert ../shared/data/compress/kodim01.png "$in"
+      if [ -f ../shared/data/compress/kodak/kodim01.png ]; then
+        $TOOL convert ../shared/data/compress/kodak/kodim01.png "$in"
       else
         $TOOL make studio "$in" --seed 7
       fi ;;
