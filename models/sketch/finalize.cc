@@ -25,7 +25,6 @@ struct Work {
   int degree = 3;
   int start_node = -1, end_node = -1;
   bool frozen = false;
-  bool dropped = false;
   Bezier curve;
   std::vector<int> segments;
   // Nodes where consecutive segments meet, in order (segments.size() - 1).
@@ -82,7 +81,6 @@ void Basis(int d, double u, double* b) {
 void SolveShared(std::vector<Work>* works) {
   std::map<int, int> ends_at;  // node -> number of ends of live curves
   for (const Work& w : *works) {
-    if (w.dropped) continue;
     ++ends_at[w.start_node];
     ++ends_at[w.end_node];
   }
@@ -94,7 +92,6 @@ void SolveShared(std::vector<Work>* works) {
   std::vector<std::vector<int>> var_of(works->size());
   for (size_t h = 0; h < works->size(); ++h) {
     const Work& w = (*works)[h];
-    if (w.dropped) continue;
     for (int k = 0; k <= w.degree; ++k) {
       if (k == 0 && node_var.count(w.start_node)) {
         var_of[h].push_back(node_var[w.start_node]);
@@ -113,7 +110,6 @@ void SolveShared(std::vector<Work>* works) {
   constexpr double kPin = 1e6;  // frozen curves do not move
   for (size_t h = 0; h < works->size(); ++h) {
     const Work& w = (*works)[h];
-    if (w.dropped) continue;
     const int d = w.degree;
     const auto& cp = w.curve.control_points();
     for (int k = 0; k <= d; ++k) {
@@ -159,7 +155,7 @@ void SolveShared(std::vector<Work>* works) {
   const Eigen::MatrixXd x = solver.solve(rhs);
   for (size_t h = 0; h < works->size(); ++h) {
     Work& w = (*works)[h];
-    if (w.dropped || w.frozen) continue;
+    if (w.frozen) continue;
     std::vector<Vec2> cp;
     for (int k = 0; k <= w.degree; ++k) cp.emplace_back(x(var_of[h][k], 0), x(var_of[h][k], 1));
     w.curve = Bezier(cp);
@@ -186,13 +182,11 @@ void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
   std::map<int, std::vector<int>> passing;               // node -> curves
   for (size_t h = 0; h < works->size(); ++h) {
     const Work& w = (*works)[h];
-    if (w.dropped) continue;
     ends[w.start_node].push_back({static_cast<int>(h), 0});
     ends[w.end_node].push_back({static_cast<int>(h), 1});
   }
   for (size_t h = 0; h < works->size(); ++h) {
     const Work& w = (*works)[h];
-    if (w.dropped) continue;
     for (int joint : w.joints) passing[joint].push_back(static_cast<int>(h));
   }
   for (const auto& [v, list] : ends) {
@@ -280,14 +274,13 @@ void AlignTangents(std::vector<Work>* works, double max_angle_deg) {
   std::map<int, std::vector<std::pair<int, int>>> ends;
   for (size_t h = 0; h < works->size(); ++h) {
     const Work& w = (*works)[h];
-    if (w.dropped) continue;
     ends[w.start_node].push_back({static_cast<int>(h), 0});
     ends[w.end_node].push_back({static_cast<int>(h), 1});
   }
   // Ends put on a passing curve (T-junctions) stay there.
   std::set<int> joints;
   for (const Work& w : *works) {
-    if (!w.dropped) joints.insert(w.joints.begin(), w.joints.end());
+    joints.insert(w.joints.begin(), w.joints.end());
   }
   const double cos_limit = std::cos(max_angle_deg * M_PI / 180);
   for (const auto& [v, list] : ends) {
