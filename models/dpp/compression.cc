@@ -209,6 +209,12 @@ std::vector<VertexHandle> CompressionModel::Ring(VertexHandle v) const {
   return ring;
 }
 
+std::vector<VertexHandle> CompressionModel::Star(VertexHandle v) const {
+  std::vector<VertexHandle> star = Ring(v);
+  star.push_back(v);
+  return star;
+}
+
 std::array<double, 3> CompressionModel::OptimalColor(VertexHandle v) const {
   double a = 0;
   std::array<double, 3> b{};
@@ -399,8 +405,7 @@ Proposal CompressionModel::ProposeDeath(Rng& rng) {
   const Point at = v->point();
   const std::array<double, 3> color = v->info().color;
   const std::array<double, 3> mean = OptimalColor(v);  // what a birth here would draw around
-  std::vector<VertexHandle> patch = Ring(v);
-  patch.push_back(v);
+  std::vector<VertexHandle> patch = Star(v);
   const double before = PatchError(patch, false);
   patch.pop_back();
   Remove(v);
@@ -444,8 +449,7 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   } while (++c != done);
   // The safety domain: the move is kept only if no edge flips, i.e. the
   // vertex keeps the same neighbours (then no other face changes).
-  std::vector<VertexHandle> patch = Ring(v);
-  patch.push_back(v);
+  std::vector<VertexHandle> patch = Star(v);
   const double before = PatchError(patch, false);
   Delaunay::Locate_type lt;
   int li;
@@ -503,8 +507,7 @@ Proposal CompressionModel::ProposeColor(Rng& rng) {
   }
   const std::array<double, 3> mean = OptimalColor(v);  // independent of v's own color
   const std::array<double, 3> old = v->info().color;
-  std::vector<VertexHandle> patch = Ring(v);
-  patch.push_back(v);
+  std::vector<VertexHandle> patch = Star(v);
   const double before = PatchError(patch, false);
   v->info().color = DrawColor(mean, rng);
   const double after = PatchError(patch, true);
@@ -530,25 +533,18 @@ void CompressionModel::Reject() {
     }
     case kDeath: {
       VertexHandle v = Insert(undo_.position, undo_.color);
-      std::vector<VertexHandle> patch = Ring(v);
-      patch.push_back(v);
+      std::vector<VertexHandle> patch = Star(v);
       PatchError(patch, true);
       break;
     }
-    case kRelocate: {
+    case kRelocate:
       dt_.move_if_no_collision(undo_.vertex, undo_.position);
-      std::vector<VertexHandle> patch = Ring(undo_.vertex);
-      patch.push_back(undo_.vertex);
-      PatchError(patch, true);
+      PatchError(Star(undo_.vertex), true);
       break;
-    }
-    case kColor: {
+    case kColor:
       undo_.vertex->info().color = undo_.color;
-      std::vector<VertexHandle> patch = Ring(undo_.vertex);
-      patch.push_back(undo_.vertex);
-      PatchError(patch, true);
+      PatchError(Star(undo_.vertex), true);
       break;
-    }
   }
   fidelity_sum_ = undo_.fidelity;
   energy_ = undo_.energy;

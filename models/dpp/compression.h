@@ -107,7 +107,8 @@ class CompressionModel {
   // Sum of the cached (or, with `recompute`, fresh) energies of every face
   // touching the patch's vertices.
   double PatchError(const std::vector<VertexHandle>& patch, bool recompute);
-  std::vector<VertexHandle> Ring(VertexHandle v) const;
+  std::vector<VertexHandle> Ring(VertexHandle v) const;  // finite neighbours
+  std::vector<VertexHandle> Star(VertexHandle v) const;  // Ring(v) and v
   // Closed-form optimal color of v given its neighbours' colors.
   std::array<double, 3> OptimalColor(VertexHandle v) const;
   double ColorLogDensity(const std::array<double, 3>& c,
