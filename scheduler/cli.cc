@@ -107,6 +107,16 @@ nlohmann::json ReportOf(const std::string& command, const JobContext& ctx,
   return report;
 }
 
+// A job's exception becomes its one-line error: one bad image fails its
+// job, never the process or the batch.
+StatusOr<nlohmann::json> RunGuarded(Command& command, const JobContext& ctx) {
+  try {
+    return command.Run(ctx);
+  } catch (const std::exception& e) {
+    return Internal(std::string("unexpected error: ") + e.what());
+  }
+}
+
 double SecondsSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -147,13 +157,7 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
   ctx.output = common.output;
   ctx.image_id = ImageIdOf(fs::path(ctx.input).filename().string());
   const auto t0 = std::chrono::steady_clock::now();
-  StatusOr<nlohmann::json> result = [&]() -> StatusOr<nlohmann::json> {
-    try {
-      return command->Run(ctx);
-    } catch (const std::exception& e) {
-      return Internal(std::string("unexpected error: ") + e.what());
-    }
-  }();
+  StatusOr<nlohmann::json> result = RunGuarded(*command, ctx);
   progress.Finish();
   const double seconds = SecondsSince(t0);
   const nlohmann::json empty = nlohmann::json::object();
@@ -236,14 +240,7 @@ int RunBatchCommand(const std::vector<std::string>& args) {
     ctx.output = item.output_stem + info->output_extension;
     ctx.image_id = ImageIdOf(fs::path(item.input).filename().string());
     const auto t0 = std::chrono::steady_clock::now();
-    StatusOr<nlohmann::json> result = [&]() -> StatusOr<nlohmann::json> {
-      try {
-        return command->Run(ctx);
-      } catch (const std::exception& e) {
-        // One bad image fails its job, never the batch.
-        return Internal(std::string("unexpected error: ") + e.what());
-      }
-    }();
+    StatusOr<nlohmann::json> result = RunGuarded(*command, ctx);
     const double seconds = SecondsSince(t0);
     const std::string report_path = item.output_stem + ".json";
     const Status written = io::WriteJson(
