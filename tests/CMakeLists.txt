@@ -5,6 +5,7 @@
 add_library(parsimony_test_support STATIC
   support/drawings.cc
   support/metrics.cc
+  support/networks.cc
   support/test_main.cc
 )
 target_include_directories(parsimony_test_support PUBLIC ${PARSIMONY_ROOT})
@@ -25,6 +26,8 @@ function(parsimony_add_test)
   endif()
   set_tests_properties(${T_NAME} PROPERTIES LABELS ${T_LABEL} TIMEOUT ${T_TIMEOUT})
 endfunction()
+
+parsimony_add_test(NAME networks_test SOURCE support/networks_test.cc LABEL unit)
 
 add_executable(parsimony_make_examples support/make_examples.cc)
 target_link_libraries(parsimony_make_examples PRIVATE parsimony_test_support)
