@@ -3,6 +3,8 @@
 add_library(parsimony_models STATIC
   dpp/compression.cc
   dpp/image_stats.cc
+  dpp/lines.cc
+  dpp/process.cc
   sketch/finalize.cc
   sketch/fit.cc
   sketch/graph.cc

@@ -5,6 +5,7 @@
 #define PARSIMONY_MODELS_DPP_CGAL_TYPES_H_
 
 #include <array>
+#include <cstdint>
 #include <limits>
 
 #include <CGAL/Delaunay_triangulation_2.h>
@@ -17,6 +18,8 @@ namespace parsimony::models::dpp {
 struct VertexMark {
   // Index in the model's list of movable points; -1 for the image corners.
   int index = -1;
+  // Stable identity (DelaunayProcess keys its edge and face marks by it).
+  uint32_t id = 0;
   std::array<double, 3> color{};  // channel values, [0, 1]
 };
 

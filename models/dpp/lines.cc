@@ -1,0 +1,251 @@
+// ---------------------------------------------------------------------------
+// Line networks by Delaunay point process (thesis 6.3.1, eq. 6.9-6.10).
+// ---------------------------------------------------------------------------
+#include "models/dpp/lines.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <glog/logging.h>
+#include <opencv2/imgproc.hpp>
+
+namespace parsimony::models::dpp {
+
+Status LineNetworkOptions::Check() const {
+  std::ostringstream err;
+  if (!(alpha > 0 && alpha < 1)) {
+    err << "LineNetworkOptions.alpha = " << alpha << " must be in (0, 1)";
+  } else if (!(mu > 0)) {
+    err << "LineNetworkOptions.mu = " << mu << " must be > 0";
+  } else if (!(gamma > 0 && gamma < 1)) {
+    err << "LineNetworkOptions.gamma = " << gamma << " must be in (0, 1)";
+  } else if (!(beta >= 0)) {
+    err << "LineNetworkOptions.beta = " << beta << " must be >= 0";
+  } else if (!(length_a > 0) || !(angle_a > 0)) {
+    err << "LineNetworkOptions: the sigmoid steepnesses length_a and angle_a must be > 0";
+  } else if (!(length_b_fraction > 0 && length_b_fraction < 1)) {
+    err << "LineNetworkOptions.length_b_fraction = " << length_b_fraction << " must be in (0, 1)";
+  } else if (!(angle_b > 0 && angle_b <= 1)) {
+    err << "LineNetworkOptions.angle_b = " << angle_b << " must be in (0, 1]";
+  } else if (!(smoothing_px >= 0) || !(band_px >= 0)) {
+    err << "LineNetworkOptions: smoothing_px and band_px must be >= 0";
+  } else if (!(gradient_percentile > 0 && gradient_percentile <= 100)) {
+    err << "LineNetworkOptions.gradient_percentile = " << gradient_percentile
+        << " must be in (0, 100]";
+  } else {
+    ProcessOptions p = process;
+    p.edge_marks = true;
+    return p.Check();
+  }
+  return InvalidArgument(err.str());
+}
+
+Status LineRunOptions::Check() const {
+  PARSIMONY_RETURN_IF_ERROR(model.Check());
+  return anneal.Check();
+}
+
+namespace {
+
+cv::Mat Gray32(const cv::Mat& image) {
+  cv::Mat gray = image;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  cv::Mat f;
+  gray.convertTo(f, CV_32F, 1.0 / 255);
+  return f;
+}
+
+float Bilinear(const cv::Mat& m, double x, double y) {
+  // Pixel centres are at integer + 0.5.
+  x -= 0.5;
+  y -= 0.5;
+  const int x0 = std::clamp(static_cast<int>(std::floor(x)), 0, m.cols - 1);
+  const int y0 = std::clamp(static_cast<int>(std::floor(y)), 0, m.rows - 1);
+  const int x1 = std::min(x0 + 1, m.cols - 1), y1 = std::min(y0 + 1, m.rows - 1);
+  const float fx = static_cast<float>(std::clamp(x - x0, 0.0, 1.0));
+  const float fy = static_cast<float>(std::clamp(y - y0, 0.0, 1.0));
+  const float* r0 = m.ptr<float>(y0);
+  const float* r1 = m.ptr<float>(y1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x1]);
+}
+
+}  // namespace
+
+LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
+    : options_(options) {
+  length_b_px_ = options.length_b_fraction * std::hypot(image.cols, image.rows);
+  cv::Mat gray = Gray32(image);
+  if (options.smoothing_px > 0) cv::GaussianBlur(gray, gray, cv::Size(), options.smoothing_px);
+  // Central differences: the derivative per pixel.
+  cv::Sobel(gray, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(gray, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
+  cv::magnitude(gx_, gy_, magnitude_);
+  std::vector<float> values(magnitude_.begin<float>(), magnitude_.end<float>());
+  const size_t k = std::min(values.size() - 1,
+                            static_cast<size_t>(options.gradient_percentile / 100 * values.size()));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  // A blank image has no gradient to normalize: keep the raw scale.
+  const double scale = values[k] > 1e-4 ? 1.0 / values[k] : 1.0;
+  gx_ *= scale;
+  gy_ *= scale;
+  magnitude_ *= scale;
+}
+
+double LineEnergy::DataTerm(const Vec2& a, const Vec2& b) const {
+  const Vec2 d = b - a;
+  const double length = d.norm();
+  if (length < 1e-9) return 1 - options_.gamma;
+  const Vec2 t = d / length;
+  const Vec2 n(-t.y(), t.x());
+  const int steps = std::max(1, static_cast<int>(std::ceil(length)));
+  // Across the band in steps of at most 0.75 px.
+  const int across = options_.band_px > 0 ? static_cast<int>(std::ceil(options_.band_px / 0.75)) : 0;
+  double sum = 0;
+  int count = 0;
+  for (int s = 0; s < steps; ++s) {
+    const Vec2 c = a + d * ((s + 0.5) / steps);
+    for (int j = -across; j <= across; ++j) {
+      const Vec2 p = across > 0 ? Vec2(c + n * (options_.band_px * j / across)) : c;
+      const double g = Bilinear(gx_, p.x(), p.y()) * n.x() + Bilinear(gy_, p.x(), p.y()) * n.y();
+      sum += std::exp(-options_.mu * std::fabs(g));
+      ++count;
+    }
+  }
+  return sum / count - options_.gamma;
+}
+
+double LineEnergy::LengthPenalty(const Vec2& a, const Vec2& b) const {
+  return Sigmoid((b - a).norm(), options_.length_a, length_b_px_);
+}
+
+double LineEnergy::ConnectivityPenalty(const VertexView& v) const {
+  std::vector<Vec2> dirs;
+  for (size_t i = 0; i < v.neighbours.size(); ++i) {
+    if (!v.edge_marks[i]) continue;
+    const Vec2 d = v.neighbours[i] - v.position;
+    const double n = d.norm();
+    if (n > 1e-12) dirs.push_back(d / n);
+  }
+  if (dirs.empty()) return 0;
+  if (dirs.size() == 1) return 1;
+  double delta = -1;
+  for (size_t i = 0; i < dirs.size(); ++i) {
+    for (size_t j = i + 1; j < dirs.size(); ++j) delta = std::max(delta, dirs[i].dot(dirs[j]));
+  }
+  return 1 - Sigmoid(delta, options_.angle_a, options_.angle_b);
+}
+
+double LineEnergy::Edge(const EdgeView& e) const {
+  double u = options_.alpha * LengthPenalty(e.a, e.b);
+  if (e.mark) u += (1 - options_.alpha) * DataTerm(e.a, e.b);
+  return u;
+}
+
+double LineEnergy::Vertex(const VertexView& v) const {
+  return options_.alpha * options_.beta * ConnectivityPenalty(v);
+}
+
+double LineEnergy::EdgeMarkProbability(const Vec2& a, const Vec2& b) const {
+  // 12 makes a data term of −0.25 (a good edge) ~95 % likely, +0.5 (no
+  // gradient) ~0.25 %.
+  return 1.0 / (1.0 + std::exp(12 * DataTerm(a, b)));
+}
+
+std::vector<double> BirthWeights(const cv::Mat& magnitude) {
+  cv::Mat blurred;
+  cv::GaussianBlur(magnitude, blurred, cv::Size(), 1.5);
+  const double floor = 0.1 * cv::mean(blurred)[0] + 1e-6;
+  std::vector<double> w;
+  w.reserve(blurred.total());
+  for (int y = 0; y < blurred.rows; ++y) {
+    const float* row = blurred.ptr<float>(y);
+    for (int x = 0; x < blurred.cols; ++x) w.push_back(row[x] + floor);
+  }
+  return w;
+}
+
+std::vector<Polyline> ChainActiveEdges(const DelaunayProcess& process) {
+  const Delaunay& dt = process.triangulation();
+  // Adjacency by vertex id, in id order: deterministic whatever the memory
+  // layout of the triangulation.
+  std::map<uint32_t, std::vector<uint32_t>> adjacent;
+  std::map<uint32_t, Vec2> position;
+  for (auto it = dt.finite_edges_begin(); it != dt.finite_edges_end(); ++it) {
+    VertexHandle a = it->first->vertex(Delaunay::ccw(it->second));
+    VertexHandle b = it->first->vertex(Delaunay::cw(it->second));
+    if (!process.EdgeMark(a, b)) continue;
+    adjacent[a->info().id].push_back(b->info().id);
+    adjacent[b->info().id].push_back(a->info().id);
+    position[a->info().id] = Vec2(a->point().x(), a->point().y());
+    position[b->info().id] = Vec2(b->point().x(), b->point().y());
+  }
+  for (auto& [id, n] : adjacent) std::sort(n.begin(), n.end());
+  std::set<uint64_t> used;
+  std::vector<Polyline> lines;
+  auto walk = [&](uint32_t start, uint32_t next) {
+    Polyline line;
+    line.points.push_back(position[start]);
+    uint32_t prev = start, cur = next;
+    used.insert(DelaunayProcess::EdgeKey(prev, cur));
+    while (true) {
+      line.points.push_back(position[cur]);
+      const auto& n = adjacent[cur];
+      if (n.size() != 2 || cur == start) break;
+      const uint32_t nxt = n[0] == prev ? n[1] : n[0];
+      if (used.count(DelaunayProcess::EdgeKey(cur, nxt))) break;
+      used.insert(DelaunayProcess::EdgeKey(cur, nxt));
+      prev = cur;
+      cur = nxt;
+    }
+    line.closed = cur == start && line.points.size() > 2;
+    if (line.closed) line.points.pop_back();
+    lines.push_back(line);
+  };
+  for (const auto& [id, n] : adjacent) {
+    if (n.size() == 2) continue;
+    for (uint32_t m : n) {
+      if (!used.count(DelaunayProcess::EdgeKey(id, m))) walk(id, m);
+    }
+  }
+  // What remains are loops through vertices of degree 2.
+  for (const auto& [id, n] : adjacent) {
+    for (uint32_t m : n) {
+      if (!used.count(DelaunayProcess::EdgeKey(id, m))) walk(id, m);
+    }
+  }
+  return lines;
+}
+
+StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOptions& options,
+                                         ParallelExecutor& executor,
+                                         const TemperingCallback& callback,
+                                         RunSummary* summary) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  if (image.empty() || image.depth() != CV_8U ||
+      (image.channels() != 1 && image.channels() != 3)) {
+    return InvalidArgument("dpp lines needs a non-empty 8-bit gray or color image");
+  }
+  if (image.cols < 8 || image.rows < 8) {
+    return InvalidArgument("dpp lines needs an image of at least 8x8 pixels");
+  }
+  auto energy = std::make_shared<LineEnergy>(image, options.model);
+  ProcessOptions po = options.model.process;
+  po.edge_marks = true;
+  po.face_marks = false;
+  auto problem = std::make_shared<ProcessProblem>(
+      image.cols, image.rows, BirthWeights(energy->gradient_magnitude()), energy, po);
+  const DelaunayProcess::Snapshot best =
+      Anneal(problem, options.anneal, executor, callback, summary);
+  DelaunayProcess process(problem);
+  process.Restore(best);
+  LineNetwork out;
+  out.lines = ChainActiveEdges(process);
+  out.num_points = process.num_points();
+  out.num_active_edges = static_cast<int>(best.edges.size());
+  return out;
+}
+
+}  // namespace parsimony::models::dpp

@@ -1,0 +1,121 @@
+// Line-network extraction by a Delaunay point process (thesis 6.3.1): each
+// Delaunay edge carries an activation mark; the active edges are the
+// network.
+//
+//   U = (1 − α) Σ_{active e} [ (1/|S_e|) Σ_{i ∈ S_e} exp(−µ |∇I(i)·n_e|) − γ ]   (eq. 6.9)
+//     + α [ Σ_{all e} w_l(e) + β Σ_p w_c(p) ]                                    (eq. 6.10)
+//
+// w_l(e) = S_{a,b}(|e|) penalizes edges shorter than about b/2; w_c(p) is 0
+// at a vertex without active edges, 1 at a free end, and at a vertex with
+// several active edges a penalty that rises to 1 as the sharpest angle
+// between two of them closes: 1 − S_{a,b}(δ), δ the largest cosine between
+// the directions of two active edges. (Printed as S_{a,b}(δ), the term would
+// reward sharp angles and punish straight lines; the text asks for the
+// opposite, and the complement does that.)
+//
+// S_e, "the pixels covered by e", is the edge drawn as a band of ±band_px
+// around it: an edge along the centre of a thin dark line then covers both
+// of its flanks, where the gradient is, and scores better than one along a
+// flank, so that active edges follow centerlines.
+#ifndef PARSIMONY_MODELS_DPP_LINES_H_
+#define PARSIMONY_MODELS_DPP_LINES_H_
+
+#include <memory>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/geometry.h"
+#include "engine/status.h"
+#include "engine/summary.h"
+#include "engine/tempering.h"
+#include "models/dpp/process.h"
+
+namespace parsimony::models::dpp {
+
+struct LineNetworkOptions {
+  // α of eq. 6.8, in (0, 1): higher gives fewer, longer, smoother lines.
+  double alpha = 0.1;
+  // µ and γ of eq. 6.9: sensitivity to the gradient (> 0) and the offset
+  // that makes well-aligned edges negative, in (0, 1).
+  double mu = 8;
+  double gamma = 0.5;
+  // β of eq. 6.10 (>= 0): weight of the connectivity term.
+  double beta = 1;
+  // Length sigmoid: steepness a (> 0) and b as a fraction of the image
+  // diagonal, in (0, 1).
+  double length_a = 5;
+  double length_b_fraction = 0.05;
+  // Angle sigmoid: steepness a (> 0) and b (the cosine of π/12), in (0, 1].
+  double angle_a = 5;
+  double angle_b = 0.9659258262890683;
+  // Gaussian smoothing (px) of the image before its gradient; >= 0.
+  double smoothing_px = 1.0;
+  // Half-width (px) of the band of pixels an edge covers; >= 0.
+  double band_px = 1.5;
+  // Gradients are divided by this percentile of their magnitudes, so that
+  // µ means the same on faint and on contrasted images; in (0, 100].
+  double gradient_percentile = 99;
+  // The process: poisson (λ of eq. 6.5), relocation radius, point cap.
+  ProcessOptions process;
+
+  Status Check() const;
+};
+
+// The local terms of eqs. 6.9–6.10 over one image.
+class LineEnergy : public LocalEnergy {
+ public:
+  // `image`: CV_8U, 1 or 3 channels.
+  LineEnergy(const cv::Mat& image, const LineNetworkOptions& options);
+
+  double Edge(const EdgeView& e) const override;
+  double Vertex(const VertexView& v) const override;
+  double Face(const FaceView&) const override { return 0; }
+  // Edges the data favour are proposed active: a logistic function of
+  // their data term.
+  double EdgeMarkProbability(const Vec2& a, const Vec2& b) const override;
+
+  // The bracket of eq. 6.9 for segment ab, in [−γ, 1 − γ].
+  double DataTerm(const Vec2& a, const Vec2& b) const;
+  double LengthPenalty(const Vec2& a, const Vec2& b) const;
+  double ConnectivityPenalty(const VertexView& v) const;
+  // Normalized gradient magnitude per pixel (the birth density's shape).
+  const cv::Mat& gradient_magnitude() const { return magnitude_; }
+
+ private:
+  LineNetworkOptions options_;
+  double length_b_px_ = 0;
+  cv::Mat gx_, gy_, magnitude_;  // CV_32F, gradient / its percentile
+};
+
+struct LineRunOptions {
+  LineNetworkOptions model;
+  AnnealOptions anneal;
+
+  Status Check() const;
+};
+
+struct LineNetwork {
+  std::vector<Polyline> lines;  // active edges chained between junctions and ends
+  int num_points = 0;
+  int num_active_edges = 0;
+};
+
+// Extracts the line network of `image` (CV_8UC1 or CV_8UC3).
+StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOptions& options,
+                                         ParallelExecutor& executor,
+                                         const TemperingCallback& callback = {},
+                                         RunSummary* summary = nullptr);
+
+// The edges of `process` with mark 1 chained into polylines: a chain runs
+// between vertices whose number of active edges is not 2; closed loops
+// come out closed. Deterministic (ordered by vertex ids).
+std::vector<Polyline> ChainActiveEdges(const DelaunayProcess& process);
+
+// Per-pixel birth weights: `magnitude` (CV_32F) blurred a little, plus a
+// floor of 10 % of its mean, so that every pixel stays reachable.
+std::vector<double> BirthWeights(const cv::Mat& magnitude);
+
+}  // namespace parsimony::models::dpp
+
+#endif  // PARSIMONY_MODELS_DPP_LINES_H_

@@ -1,0 +1,691 @@
+// ---------------------------------------------------------------------------
+// The marked Delaunay point process (thesis 6.2): kernels and local energy.
+// ---------------------------------------------------------------------------
+#include "models/dpp/process.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <glog/logging.h>
+
+namespace parsimony::models::dpp {
+namespace {
+
+Vec2 ToVec(const Point& p) { return Vec2(p.x(), p.y()); }
+
+// Keeps a model's mark probability away from 0 and 1, where the reverse of
+// a move would become impossible and the Green ratio infinite.
+double SafeProbability(double p) { return std::clamp(p, 1e-3, 1 - 1e-3); }
+
+}  // namespace
+
+double Sigmoid(double x, double a, double b) { return 1.0 / (1.0 + std::exp(a * (2 * x / b - 1))); }
+
+Status ProcessOptions::Check() const {
+  std::ostringstream err;
+  if (!edge_marks && !face_marks) {
+    err << "ProcessOptions: at least one of edge_marks and face_marks must be set";
+  } else if (!(poisson > 0)) {
+    err << "ProcessOptions.poisson = " << poisson << " must be > 0";
+  } else if (!(relocation_radius_px > 0)) {
+    err << "ProcessOptions.relocation_radius_px = " << relocation_radius_px << " must be > 0";
+  } else if (max_points < -1) {
+    err << "ProcessOptions.max_points = " << max_points << " must be -1 (no cap) or >= 0";
+  } else {
+    return Status::Ok();
+  }
+  return InvalidArgument(err.str());
+}
+
+ProcessProblem::ProcessProblem(int w, int h, const std::vector<double>& birth_weights,
+                               std::shared_ptr<const LocalEnergy> e, const ProcessOptions& o)
+    : width(w), height(h), options(o), births(birth_weights), energy(std::move(e)) {
+  CHECK_EQ(static_cast<int64_t>(birth_weights.size()), int64_t{w} * h);
+  birth_density.resize(birth_weights.size());
+  for (size_t i = 0; i < birth_weights.size(); ++i) {
+    birth_density[i] = births.Probability(static_cast<int>(i));  // pixels have unit area
+  }
+}
+
+DelaunayProcess::DelaunayProcess(std::shared_ptr<const ProcessProblem> problem)
+    : problem_(std::move(problem)) {
+  Rebuild(Snapshot());
+}
+
+DelaunayProcess::DelaunayProcess(const DelaunayProcess& other) : problem_(other.problem_) {
+  Rebuild(other.Save());
+}
+
+DelaunayProcess& DelaunayProcess::operator=(const DelaunayProcess& other) {
+  if (this != &other) {
+    problem_ = other.problem_;
+    Rebuild(other.Save());
+  }
+  return *this;
+}
+
+DelaunayProcess::FaceKey DelaunayProcess::KeyOf(FaceHandle f) const {
+  FaceKey k{{f->vertex(0)->info().id, f->vertex(1)->info().id,
+             f->vertex(2)->info().id}};
+  std::sort(k.ids.begin(), k.ids.end());
+  return k;
+}
+
+int DelaunayProcess::EdgeMark(VertexHandle u, VertexHandle v) const {
+  return edge_marks_.count(EdgeKey(u->info().id, v->info().id)) ? 1 : 0;
+}
+
+int DelaunayProcess::FaceMark(FaceHandle f) const {
+  if (dt_.is_infinite(f)) return 0;
+  return face_marks_.count(KeyOf(f)) ? 1 : 0;
+}
+
+void DelaunayProcess::SetEdgeMark(VertexHandle u, VertexHandle v, int mark) {
+  const uint64_t k = EdgeKey(u->info().id, v->info().id);
+  if (mark) {
+    edge_marks_.insert(k);
+  } else {
+    edge_marks_.erase(k);
+  }
+  energy_ = RecomputeEnergy();
+}
+
+void DelaunayProcess::SetFaceMark(FaceHandle f, int mark) {
+  if (mark) {
+    face_marks_.insert(KeyOf(f));
+  } else {
+    face_marks_.erase(KeyOf(f));
+  }
+  energy_ = RecomputeEnergy();
+}
+
+EdgeView DelaunayProcess::ViewOf(FaceHandle f, int i) const {
+  EdgeView e;
+  // Going from vertex ccw(i) to cw(i), face f is on the left.
+  VertexHandle u = f->vertex(Delaunay::ccw(i)), v = f->vertex(Delaunay::cw(i));
+  e.a = ToVec(u->point());
+  e.b = ToVec(v->point());
+  e.mark = EdgeMark(u, v);
+  e.left_face_mark = dt_.is_infinite(f) ? -1 : FaceMark(f);
+  FaceHandle g = f->neighbor(i);
+  e.right_face_mark = dt_.is_infinite(g) ? -1 : FaceMark(g);
+  return e;
+}
+
+VertexView DelaunayProcess::ViewOf(VertexHandle v) const {
+  VertexView view;
+  view.position = ToVec(v->point());
+  view.corner = v->info().index < 0;
+  auto c = dt_.incident_vertices(v), done = c;
+  do {
+    if (dt_.is_infinite(c)) continue;
+    view.neighbours.push_back(ToVec(c->point()));
+    view.edge_marks.push_back(EdgeMark(v, c));
+  } while (++c != done);
+  return view;
+}
+
+FaceView DelaunayProcess::ViewOf(FaceHandle f) const {
+  FaceView view;
+  view.a = ToVec(f->vertex(0)->point());
+  view.b = ToVec(f->vertex(1)->point());
+  view.c = ToVec(f->vertex(2)->point());
+  view.mark = FaceMark(f);
+  return view;
+}
+
+std::vector<FaceHandle> DelaunayProcess::IncidentFaces(VertexHandle v) const {
+  std::vector<FaceHandle> faces;
+  auto f = dt_.incident_faces(v), done = f;
+  do {
+    if (!dt_.is_infinite(f)) faces.push_back(f);
+  } while (++f != done);
+  return faces;
+}
+
+DelaunayProcess::Patch DelaunayProcess::PatchOf(const std::vector<FaceHandle>& faces,
+                                                const std::vector<VertexHandle>& vertices) const {
+  const LocalEnergy& u = *problem_->energy;
+  Patch p;
+  for (FaceHandle f : faces) {
+    if (dt_.is_infinite(f)) continue;
+    p.faces.push_back({KeyOf(f), f});
+    for (int i = 0; i < 3; ++i) {
+      const uint64_t k =
+          EdgeKey(f->vertex(Delaunay::ccw(i))->info().id,
+                  f->vertex(Delaunay::cw(i))->info().id);
+      p.edges.push_back({k, {f, i}});
+    }
+  }
+  std::sort(p.faces.begin(), p.faces.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  p.faces.erase(std::unique(p.faces.begin(), p.faces.end(),
+                            [](const auto& x, const auto& y) { return x.first == y.first; }),
+                p.faces.end());
+  std::sort(p.edges.begin(), p.edges.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  p.edges.erase(std::unique(p.edges.begin(), p.edges.end(),
+                            [](const auto& x, const auto& y) { return x.first == y.first; }),
+                p.edges.end());
+  for (const auto& [key, f] : p.faces) p.energy += u.Face(ViewOf(f));
+  for (const auto& [key, fi] : p.edges) p.energy += u.Edge(ViewOf(fi.first, fi.second));
+  std::vector<VertexHandle> vs = vertices;
+  std::sort(vs.begin(), vs.end());
+  vs.erase(std::unique(vs.begin(), vs.end()), vs.end());
+  for (VertexHandle v : vs) {
+    if (!dt_.is_infinite(v)) p.energy += u.Vertex(ViewOf(v));
+  }
+  return p;
+}
+
+DelaunayProcess::Patch DelaunayProcess::EdgePatch(FaceHandle f, int i) const {
+  const LocalEnergy& u = *problem_->energy;
+  Patch p;
+  VertexHandle a = f->vertex(Delaunay::ccw(i)), b = f->vertex(Delaunay::cw(i));
+  p.energy = u.Edge(ViewOf(f, i)) + u.Vertex(ViewOf(a)) + u.Vertex(ViewOf(b));
+  return p;
+}
+
+std::vector<std::pair<FaceHandle, int>> DelaunayProcess::InteriorEdges(
+    const std::vector<FaceHandle>& faces) const {
+  std::vector<FaceHandle> sorted = faces;
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<std::pair<uint64_t, std::pair<FaceHandle, int>>> edges;
+  for (FaceHandle f : faces) {
+    for (int i = 0; i < 3; ++i) {
+      FaceHandle g = f->neighbor(i);
+      // Each shared edge once: from the face with the smaller key.
+      if (!std::binary_search(sorted.begin(), sorted.end(), g) || !(KeyOf(f) < KeyOf(g))) continue;
+      edges.push_back({EdgeKey(f->vertex(Delaunay::ccw(i))->info().id,
+                               f->vertex(Delaunay::cw(i))->info().id),
+                       {f, i}});
+    }
+  }
+  // A deterministic order (handles are addresses): by key.
+  std::sort(edges.begin(), edges.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::vector<std::pair<FaceHandle, int>> out;
+  for (const auto& e : edges) out.push_back(e.second);
+  return out;
+}
+
+std::vector<FaceHandle> DelaunayProcess::HoleFaces(const std::vector<VertexHandle>& ring,
+                                                   const Vec2& /*removed*/) const {
+  // (CGAL's remove_and_give_new_faces is not public.) The faces that
+  // re-triangulate the hole have their three vertices on the ring and lie
+  // inside the ring polygon; a face outside it with three ring vertices
+  // fails the second test (its centroid is outside).
+  std::vector<VertexHandle> sorted = ring;
+  std::sort(sorted.begin(), sorted.end());
+  auto on_ring = [&](VertexHandle u) { return std::binary_search(sorted.begin(), sorted.end(), u); };
+  auto inside = [&](const Vec2& q) {
+    bool in = false;
+    for (size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++) {
+      const Vec2 a = ToVec(ring[i]->point()), b = ToVec(ring[j]->point());
+      if ((a.y() > q.y()) != (b.y() > q.y()) &&
+          q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x()) {
+        in = !in;
+      }
+    }
+    return in;
+  };
+  std::vector<FaceHandle> hole;
+  for (VertexHandle u : ring) {
+    for (FaceHandle f : IncidentFaces(u)) {
+      if (!on_ring(f->vertex(0)) || !on_ring(f->vertex(1)) || !on_ring(f->vertex(2))) continue;
+      const Vec2 c = (ToVec(f->vertex(0)->point()) + ToVec(f->vertex(1)->point()) +
+                      ToVec(f->vertex(2)->point())) / 3;
+      if (inside(c)) hole.push_back(f);
+    }
+  }
+  std::sort(hole.begin(), hole.end());
+  hole.erase(std::unique(hole.begin(), hole.end()), hole.end());
+  CHECK_EQ(hole.size() + 2, ring.size()) << "the hole of a removed vertex was not re-triangulated";
+  return hole;
+}
+
+namespace {
+
+double LogQ(int mark, double p) { return mark ? std::log(p) : std::log1p(-p); }
+
+}  // namespace
+
+double DelaunayProcess::EraseMarks(const std::vector<std::pair<FaceHandle, int>>& edges,
+                                   const std::vector<FaceHandle>& faces) {
+  const LocalEnergy& u = *problem_->energy;
+  const ProcessOptions& o = problem_->options;
+  double log_q = 0;
+  if (o.edge_marks) {
+    for (const auto& [f, i] : edges) {
+      VertexHandle a = f->vertex(Delaunay::ccw(i)), b = f->vertex(Delaunay::cw(i));
+      const uint64_t k = EdgeKey(a->info().id, b->info().id);
+      const int mark = edge_marks_.count(k) ? 1 : 0;
+      log_q += LogQ(mark, SafeProbability(u.EdgeMarkProbability(ToVec(a->point()),
+                                                                ToVec(b->point()))));
+      if (mark) {
+        edge_marks_.erase(k);
+        undo_.erased_edges.push_back(k);
+      }
+    }
+  }
+  if (o.face_marks) {
+    for (FaceHandle f : faces) {
+      const FaceKey k = KeyOf(f);
+      const int mark = face_marks_.count(k) ? 1 : 0;
+      log_q += LogQ(mark, SafeProbability(u.FaceMarkProbability(ViewOf(f))));
+      if (mark) {
+        face_marks_.erase(k);
+        undo_.erased_faces.push_back(k);
+      }
+    }
+  }
+  return log_q;
+}
+
+double DelaunayProcess::DrawMarks(const std::vector<std::pair<FaceHandle, int>>& edges,
+                                  const std::vector<FaceHandle>& faces, Rng& rng) {
+  const LocalEnergy& u = *problem_->energy;
+  const ProcessOptions& o = problem_->options;
+  double log_q = 0;
+  if (o.edge_marks) {
+    for (const auto& [f, i] : edges) {
+      VertexHandle a = f->vertex(Delaunay::ccw(i)), b = f->vertex(Delaunay::cw(i));
+      const double p =
+          SafeProbability(u.EdgeMarkProbability(ToVec(a->point()), ToVec(b->point())));
+      const int mark = rng.Uniform() < p ? 1 : 0;
+      log_q += LogQ(mark, p);
+      if (mark) {
+        const uint64_t k = EdgeKey(a->info().id, b->info().id);
+        edge_marks_.insert(k);
+        undo_.created_edges.push_back(k);
+      }
+    }
+  }
+  if (o.face_marks) {
+    // Faces in key order: handles are addresses, not a reproducible order.
+    std::vector<std::pair<FaceKey, FaceHandle>> sorted;
+    for (FaceHandle f : faces) sorted.push_back({KeyOf(f), f});
+    std::sort(sorted.begin(), sorted.end(),
+              [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (const auto& [k, f] : sorted) {
+      const double p = SafeProbability(u.FaceMarkProbability(ViewOf(f)));
+      const int mark = rng.Uniform() < p ? 1 : 0;
+      log_q += LogQ(mark, p);
+      if (mark) {
+        face_marks_.insert(k);
+        undo_.created_faces.push_back(k);
+      }
+    }
+  }
+  return log_q;
+}
+
+VertexHandle DelaunayProcess::Insert(const Vec2& p, uint32_t id) {
+  VertexHandle v = dt_.insert(Point(p.x(), p.y()));
+  v->info().id = id;
+  v->info().index = static_cast<int>(points_.size());
+  points_.push_back(v);
+  return v;
+}
+
+void DelaunayProcess::Remove(VertexHandle v) {
+  const int i = v->info().index;
+  CHECK_GE(i, 0);
+  points_[i] = points_.back();
+  points_[i]->info().index = i;
+  points_.pop_back();
+  dt_.remove(v);
+}
+
+std::vector<VertexHandle> DelaunayProcess::Ring(VertexHandle v) const {
+  std::vector<VertexHandle> ring;
+  auto c = dt_.incident_vertices(v), done = c;
+  do {
+    if (!dt_.is_infinite(c)) ring.push_back(c);
+  } while (++c != done);
+  return ring;
+}
+
+std::vector<VertexHandle> DelaunayProcess::Star(VertexHandle v) const {
+  std::vector<VertexHandle> star = Ring(v);
+  star.push_back(v);
+  return star;
+}
+
+void DelaunayProcess::Rebuild(const Snapshot& s) {
+  dt_.clear();
+  points_.clear();
+  const double w = problem_->width, h = problem_->height;
+  const Vec2 corners[4] = {{0, 0}, {w, 0}, {0, h}, {w, h}};
+  for (uint32_t i = 0; i < 4; ++i) {
+    VertexHandle v = dt_.insert(Point(corners[i].x(), corners[i].y()));
+    v->info().id = i;
+    v->info().index = -1;
+  }
+  for (size_t i = 0; i < s.points.size(); ++i) Insert(s.points[i], s.ids[i]);
+  edge_marks_ = std::unordered_set<uint64_t>(s.edges.begin(), s.edges.end());
+  face_marks_.clear();
+  for (const auto& ids : s.faces) face_marks_.insert(FaceKey{ids});
+  next_id_ = s.next_id;
+  energy_ = RecomputeEnergy();
+  undo_ = Undo();
+}
+
+DelaunayProcess::Snapshot DelaunayProcess::Save() const {
+  Snapshot s;
+  for (VertexHandle v : points_) {
+    s.points.push_back(ToVec(v->point()));
+    s.ids.push_back(v->info().id);
+  }
+  s.edges.assign(edge_marks_.begin(), edge_marks_.end());
+  std::sort(s.edges.begin(), s.edges.end());
+  for (const FaceKey& k : face_marks_) s.faces.push_back(k.ids);
+  std::sort(s.faces.begin(), s.faces.end());
+  s.next_id = next_id_;
+  return s;
+}
+
+double DelaunayProcess::RecomputeEnergy() const {
+  const LocalEnergy& u = *problem_->energy;
+  double e = 0;
+  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) e += u.Face(ViewOf(f));
+  for (auto it = dt_.finite_edges_begin(); it != dt_.finite_edges_end(); ++it) {
+    e += u.Edge(ViewOf(it->first, it->second));
+  }
+  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
+    e += u.Vertex(ViewOf(v));
+  }
+  return e;
+}
+
+double DelaunayProcess::BirthLogDensity(const Vec2& p) const {
+  const int w = problem_->width;
+  const int px = std::clamp(static_cast<int>(p.x()), 0, w - 1);
+  const int py = std::clamp(static_cast<int>(p.y()), 0, problem_->height - 1);
+  return std::log(problem_->birth_density[static_cast<size_t>(py) * w + px]);
+}
+
+Proposal DelaunayProcess::Propose(Rng& rng) {
+  const int kernel = static_cast<int>(rng.UniformInt(uint64_t{3}));
+  if (kernel == 0) return rng.Uniform() < 0.5 ? ProposeBirth(rng) : ProposeDeath(rng);
+  if (kernel == 1) return ProposeRelocation(rng);
+  return ProposeMarkAlteration(rng);
+}
+
+Proposal DelaunayProcess::ProposeBirth(Rng& rng) {
+  undo_ = Undo();
+  undo_.energy = energy_;
+  Proposal p;
+  p.move = kBirth;
+  const int cap = problem_->options.max_points;
+  if (cap >= 0 && num_points() >= cap) {
+    p.feasible = false;
+    return p;
+  }
+  const int pixel = problem_->births.Sample(rng);
+  const int w = problem_->width;
+  // Two statements: argument evaluation order is unspecified, and the
+  // stream must not depend on the compiler.
+  const double ux = rng.Uniform();
+  const double uy = rng.Uniform();
+  const Vec2 at(pixel % w + ux, pixel / w + uy);
+  // Points stay strictly inside the image: the hull is then always the
+  // corners' rectangle.
+  if (!(at.x() > 0 && at.y() > 0 && at.x() < w && at.y() < problem_->height)) {
+    p.feasible = false;
+    return p;
+  }
+  const Point q(at.x(), at.y());
+  Delaunay::Locate_type lt;
+  int li;
+  dt_.locate(q, lt, li);
+  if (lt == Delaunay::VERTEX) {
+    p.feasible = false;
+    return p;
+  }
+  std::vector<FaceHandle> conflicts;
+  dt_.get_conflicts(q, std::back_inserter(conflicts));
+  std::vector<VertexHandle> zone;
+  for (FaceHandle f : conflicts) {
+    for (int k = 0; k < 3; ++k) zone.push_back(f->vertex(k));
+  }
+  const double before = PatchOf(conflicts, zone).energy;
+  double log_ratio = EraseMarks(InteriorEdges(conflicts), conflicts);
+  const int n = num_points();
+  VertexHandle v = Insert(at, next_id_++);
+  const std::vector<FaceHandle> star = IncidentFaces(v);
+  log_ratio -= DrawMarks(InteriorEdges(star), star, rng);
+  zone.push_back(v);
+  const double after = PatchOf(star, zone).energy;
+  energy_ += after - before;
+  p.delta_energy = after - before;
+  const double area = double(w) * problem_->height;
+  p.log_proposal_ratio = log_ratio + std::log(problem_->options.poisson) - std::log(double(n + 1)) -
+                         std::log(area) - BirthLogDensity(at);
+  undo_.move = kBirth;
+  undo_.vertex = v;
+  return p;
+}
+
+Proposal DelaunayProcess::ProposeDeath(Rng& rng) {
+  undo_ = Undo();
+  undo_.energy = energy_;
+  Proposal p;
+  p.move = kDeath;
+  const int n = num_points();
+  if (n == 0) {
+    p.feasible = false;
+    return p;
+  }
+  const int index = static_cast<int>(rng.UniformInt(uint64_t(n)));
+  VertexHandle v = points_[index];
+  const Vec2 at = ToVec(v->point());
+  const std::vector<FaceHandle> star = IncidentFaces(v);
+  std::vector<VertexHandle> ring = Ring(v);
+  std::vector<VertexHandle> with_v = ring;
+  with_v.push_back(v);
+  const double before = PatchOf(star, with_v).energy;
+  double log_ratio = EraseMarks(InteriorEdges(star), star);
+  undo_.id = v->info().id;
+  undo_.list_index = index;
+  undo_.position = at;
+  // Remove, keeping the list order recoverable (the reject puts v back at
+  // `index`, so that a refused death leaves the state exactly as it was).
+  points_[index] = points_.back();
+  points_[index]->info().index = index;
+  points_.pop_back();
+  dt_.remove(v);
+  const std::vector<FaceHandle> hole = HoleFaces(ring, at);
+  log_ratio -= DrawMarks(InteriorEdges(hole), hole, rng);
+  const double after = PatchOf(hole, ring).energy;
+  energy_ += after - before;
+  p.delta_energy = after - before;
+  const double area = double(problem_->width) * problem_->height;
+  p.log_proposal_ratio = log_ratio - std::log(problem_->options.poisson) + std::log(double(n)) +
+                         std::log(area) + BirthLogDensity(at);
+  undo_.move = kDeath;
+  return p;
+}
+
+Proposal DelaunayProcess::ProposeRelocation(Rng& rng) {
+  undo_ = Undo();
+  undo_.energy = energy_;
+  Proposal p;
+  p.move = kRelocate;
+  const int n = num_points();
+  if (n == 0) {
+    p.feasible = false;
+    return p;
+  }
+  VertexHandle v = points_[rng.UniformInt(uint64_t(n))];
+  const Point from = v->point();
+  // Uniform in a disc: symmetric.
+  const double r = problem_->options.relocation_radius_px * std::sqrt(rng.Uniform());
+  const double t = rng.Uniform(0, 2 * M_PI);
+  const Point to(from.x() + r * std::cos(t), from.y() + r * std::sin(t));
+  if (!(to.x() > 0 && to.y() > 0 && to.x() < problem_->width && to.y() < problem_->height)) {
+    p.feasible = false;
+    return p;
+  }
+  std::vector<VertexHandle> ring = Ring(v);
+  std::sort(ring.begin(), ring.end());
+  std::vector<VertexHandle> star = ring;
+  star.push_back(v);
+  const double before = PatchOf(IncidentFaces(v), star).energy;
+  Delaunay::Locate_type lt;
+  int li;
+  dt_.locate(to, lt, li);
+  if (lt == Delaunay::VERTEX) {
+    p.feasible = false;
+    return p;
+  }
+  CHECK(dt_.move_if_no_collision(v, to) == v);
+  std::vector<VertexHandle> moved_ring = Ring(v);
+  std::sort(moved_ring.begin(), moved_ring.end());
+  if (moved_ring != ring) {
+    // Outside the safety domain: moving back restores the same (unique)
+    // triangulation, and the marks, keyed by ids, never moved.
+    dt_.move_if_no_collision(v, from);
+    p.feasible = false;
+    return p;
+  }
+  const double after = PatchOf(IncidentFaces(v), star).energy;
+  energy_ += after - before;
+  p.delta_energy = after - before;
+  undo_.move = kRelocate;
+  undo_.vertex = v;
+  undo_.position = ToVec(from);
+  return p;
+}
+
+Proposal DelaunayProcess::ProposeMarkAlteration(Rng& rng) {
+  undo_ = Undo();
+  undo_.energy = energy_;
+  Proposal p;
+  const ProcessOptions& o = problem_->options;
+  // A vertex uniformly (corners included), then one of its edges or faces:
+  // q(e) = (1/N)(1/deg a + 1/deg b), unchanged by the flip, so symmetric.
+  const int n = num_points();
+  const int pick = static_cast<int>(rng.UniformInt(uint64_t(n + 4)));
+  VertexHandle v;
+  if (pick < n) {
+    v = points_[pick];
+  } else {
+    int corner = pick - n;
+    for (auto it = dt_.finite_vertices_begin(); it != dt_.finite_vertices_end(); ++it) {
+      if (it->info().index < 0 && corner-- == 0) {
+        v = it;
+        break;
+      }
+    }
+  }
+  const bool edge = o.edge_marks && (!o.face_marks || rng.Uniform() < 0.5);
+  if (edge) {
+    p.move = kAlterEdge;
+    std::vector<Delaunay::Edge> edges;
+    auto e = dt_.incident_edges(v), done = e;
+    do {
+      if (!dt_.is_infinite(e)) edges.push_back(*e);
+    } while (++e != done);
+    const auto& [f, i] = edges[rng.UniformInt(uint64_t(edges.size()))];
+    const double before = EdgePatch(f, i).energy;
+    VertexHandle a = f->vertex(Delaunay::ccw(i)), b = f->vertex(Delaunay::cw(i));
+    const uint64_t k = EdgeKey(a->info().id, b->info().id);
+    if (!edge_marks_.erase(k)) edge_marks_.insert(k);
+    const double after = EdgePatch(f, i).energy;
+    energy_ += after - before;
+    p.delta_energy = after - before;
+    undo_.move = kAlterEdge;
+    undo_.edge = k;
+    return p;
+  }
+  p.move = kAlterFace;
+  const std::vector<FaceHandle> faces = IncidentFaces(v);
+  FaceHandle f = faces[rng.UniformInt(uint64_t(faces.size()))];
+  const double before = PatchOf({f}, {}).energy;
+  const FaceKey k = KeyOf(f);
+  if (!face_marks_.erase(k)) face_marks_.insert(k);
+  const double after = PatchOf({f}, {}).energy;
+  energy_ += after - before;
+  p.delta_energy = after - before;
+  undo_.move = kAlterFace;
+  undo_.face = k;
+  return p;
+}
+
+void DelaunayProcess::Reject() {
+  for (uint64_t k : undo_.created_edges) edge_marks_.erase(k);
+  for (const FaceKey& k : undo_.created_faces) face_marks_.erase(k);
+  switch (undo_.move) {
+    case kBirth:
+      Remove(undo_.vertex);
+      --next_id_;
+      break;
+    case kDeath: {
+      VertexHandle v = Insert(undo_.position, undo_.id);
+      // Back to its old place in the list (Insert appended it).
+      const int i = undo_.list_index;
+      std::swap(points_[i], points_.back());
+      points_[i]->info().index = i;
+      points_.back()->info().index = static_cast<int>(points_.size()) - 1;
+      (void)v;
+      break;
+    }
+    case kRelocate:
+      dt_.move_if_no_collision(undo_.vertex, Point(undo_.position.x(), undo_.position.y()));
+      break;
+    case kAlterEdge:
+      if (!edge_marks_.erase(undo_.edge)) edge_marks_.insert(undo_.edge);
+      break;
+    case kAlterFace:
+      if (!face_marks_.erase(undo_.face)) face_marks_.insert(undo_.face);
+      break;
+    case kNone:
+      break;
+  }
+  for (uint64_t k : undo_.erased_edges) edge_marks_.insert(k);
+  for (const FaceKey& k : undo_.erased_faces) face_marks_.insert(k);
+  energy_ = undo_.energy;
+  undo_ = Undo();
+}
+
+Status AnnealOptions::Check() const {
+  std::ostringstream err;
+  if (proposals < 1000) {
+    err << "AnnealOptions.proposals = " << proposals << " must be >= 1000";
+  } else if (!(final_temperature > 0 && final_temperature < initial_temperature)) {
+    err << "AnnealOptions.final_temperature = " << final_temperature
+        << " must be in (0, initial_temperature = " << initial_temperature << ")";
+  } else if (num_chains < 1) {
+    err << "AnnealOptions.num_chains = " << num_chains << " must be >= 1";
+  } else {
+    return Status::Ok();
+  }
+  return InvalidArgument(err.str());
+}
+
+DelaunayProcess::Snapshot Anneal(std::shared_ptr<const ProcessProblem> problem,
+                                 const AnnealOptions& options, ParallelExecutor& executor,
+                                 const TemperingCallback& callback, RunSummary* summary) {
+  std::vector<DelaunayProcess> replicas(options.num_chains, DelaunayProcess(problem));
+  TemperingOptions pt;
+  pt.num_replicas = options.num_chains;
+  pt.min_temperature = options.initial_temperature;
+  pt.max_temperature = options.initial_temperature * (options.num_chains > 1 ? 4.0 : 1.0);
+  pt.adapt_ladder = options.num_chains > 1;
+  pt.target_swap_acceptance = 0.5;
+  const int64_t per_replica = std::max<int64_t>(1, options.proposals / options.num_chains);
+  pt.cooling.rate = GeometricRateForSteps(options.initial_temperature,
+                                          options.final_temperature, per_replica);
+  pt.cooling.final_temperature = options.final_temperature * 0.999;  // the budget ends it
+  pt.stop.max_proposals = options.proposals;
+  pt.proposals_per_round = 1000;
+  pt.seed = options.seed;
+  pt.image_id = options.image_id;
+  auto run = RunTempering(replicas, pt, executor, callback);
+  if (summary) *summary = run.summary;
+  return run.best_state;
+}
+
+}  // namespace parsimony::models::dpp
