@@ -401,7 +401,10 @@ std::string SvgDocument::ToString(const SvgOptions& options) const {
   const std::string h = std::to_string(height_px);
   std::string out = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
   out += "<svg xmlns=\"http://www.w3.org/2000/svg\" version=\"1.1\" width=\"" +
-         w + "\" height=\"" + h + "\" viewBox=\"0 0 " + w + " " + h + "\">\n";
+         w + "\" height=\"" + h + "\" viewBox=\"0 0 " + w + " " + h + "\"";
+  if (shape_rendering == SvgShapeRendering::kCrispEdges)
+    out += " shape-rendering=\"crispEdges\"";
+  out += ">\n";
   if (!writer.defs().empty())
     out += "  <defs>\n" + writer.defs() + "  </defs>\n";
   if (background) {

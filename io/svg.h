@@ -87,6 +87,14 @@ struct SvgGroup {
   std::vector<SvgElement> children;
 };
 
+// shape-rendering of a document, inherited by every shape: a renderer hint.
+enum class SvgShapeRendering {
+  kAuto,        // no attribute: the renderer's default, antialiased edges
+  kCrispEdges,  // "crispEdges": no antialiasing, so that shapes tiling the
+                // canvas (a triangle mesh) leave no hairline seams where
+                // two partial coverages of one pixel let the background through
+};
+
 struct SvgOptions {
   // Digits after the decimal point of coordinates, widths and opacities;
   // trailing zeros are dropped. Range: 0 to 9. 3 digits are 1/1000 px,
@@ -106,6 +114,8 @@ struct SvgDocument {
   std::optional<Rgba> background;
   // Top-level elements, bottom first.
   std::vector<SvgElement> elements;
+  // Written on the root <svg> element.
+  SvgShapeRendering shape_rendering = SvgShapeRendering::kAuto;
 
   // OK, or kInvalidArgument describing the first offending element: a
   // non-positive size, a non-finite coordinate, a stroke width <= 0, an

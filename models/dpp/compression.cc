@@ -649,4 +649,21 @@ cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale) {
   return out;
 }
 
+std::vector<std::array<int, 3>> TriangulatePoints(const CompressedImage& image) {
+  Delaunay dt;
+  for (size_t i = 0; i < image.points.size(); ++i) {
+    // insert() of a position already there returns its vertex: the later
+    // index wins, as the later colour does in RenderPoints.
+    VertexHandle v = dt.insert(Point(image.points[i][0], image.points[i][1]));
+    v->info().index = static_cast<int>(i);
+  }
+  std::vector<std::array<int, 3>> triangles;
+  triangles.reserve(dt.number_of_faces());
+  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
+    triangles.push_back(
+        {f->vertex(0)->info().index, f->vertex(1)->info().index, f->vertex(2)->info().index});
+  }
+  return triangles;
+}
+
 }  // namespace parsimony::models::dpp

@@ -16,6 +16,7 @@
 #ifndef PARSIMONY_MODELS_DPP_COMPRESSION_H_
 #define PARSIMONY_MODELS_DPP_COMPRESSION_H_
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -155,6 +156,17 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
 // Renders colored points (re-triangulated) at `scale` × the image size,
 // as CV_8UC1 or CV_8UC3 (channels of the colors: 1 or 3).
 cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale);
+
+// The finite faces of the Delaunay triangulation of `image.points`, each as
+// three indices into image.points in CGAL's counter-clockwise order (x right,
+// y up; clockwise on screen). RenderPoints(image, channels, s) fills exactly
+// the triangles this gives for the points multiplied by s; for s not a power
+// of two the unscaled points may split a cocircular quadruple (common on the
+// 1/4 px grid of .dpp files) by the other diagonal. A position given more
+// than once is one vertex, indexed by its last occurrence, whose colour
+// RenderPoints uses. Empty when there are fewer than three points or all are
+// collinear. Thread-safe.
+std::vector<std::array<int, 3>> TriangulatePoints(const CompressedImage& image);
 
 }  // namespace parsimony::models::dpp
 

@@ -1,9 +1,5 @@
 // Runs the real `parsimony` binary as a user would, and checks exit codes,
 // messages, reports, and that batches resume and shard correctly.
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -16,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "tests/io/temp_dir.h"
+#include "tests/scheduler/run_parsimony.h"
 #include "tests/support/drawings.h"
 #include "tests/support/metrics.h"
 
@@ -24,42 +21,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using io::TempDir;
-
-struct Outcome {
-  int code = -1;
-  std::string out;  // stdout
-  std::string err;  // stderr
-};
-
-// Runs parsimony with `args` (shell words) and an optional environment prefix.
-Outcome RunParsimony(const std::string& args, const std::string& env = "") {
-  static int counter = 0;
-  const std::string err_file =
-      (fs::temp_directory_path() / ("parsimony_cli_err_" + std::to_string(::getpid()) +
-                                    "_" + std::to_string(counter++)))
-          .string();
-  const std::string cmd = env + " " PARSIMONY_BINARY_DIR "/scheduler/parsimony " + args +
-                          " 2>" + err_file;
-  Outcome o;
-  FILE* pipe = ::popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = std::fread(buf.data(), 1, buf.size(), pipe)) > 0) o.out.append(buf.data(), n);
-  const int status = ::pclose(pipe);
-  o.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(err_file);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  o.err = ss.str();
-  fs::remove(err_file);
-  return o;
-}
-
-int Lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
 
 nlohmann::json ReadJsonFile(const std::string& path) {
   std::ifstream in(path);

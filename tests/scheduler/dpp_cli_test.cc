@@ -1,0 +1,182 @@
+// `parsimony dpp compress` / `dpp decompress` through the real binary: the
+// SVG output rendered back to pixels, and bad options and bad files, which
+// must give the documented exit code, one line on stderr and no output
+// (nor a temporary) left behind.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "tests/io/temp_dir.h"
+#include "tests/scheduler/run_parsimony.h"
+#include "tests/support/metrics.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace fs = std::filesystem;
+using io::TempDir;
+
+// A smooth two-way ramp with an antialiased flat disc, 128 x 96: gradients
+// that the triangles interpolate and an edge that needs many small ones.
+std::string WriteImage(const TempDir& dir, const std::string& name) {
+  cv::Mat image(96, 128, CV_8UC3);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      image.at<cv::Vec3b>(y, x) = cv::Vec3b(40 + x, 30 + 2 * y, 160 - y / 2);
+    }
+  }
+  cv::circle(image, {70, 45}, 25, cv::Scalar(200, 60, 40), -1, cv::LINE_AA);
+  const std::string path = dir.File(name);
+  cv::imwrite(path, image);
+  return path;
+}
+
+std::string ReadText(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+}
+
+int Count(const std::string& text, const std::string& what) {
+  int n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// Compresses `image` into `dpp` with a budget that keeps the test quick.
+void Compress(const std::string& image, const std::string& dpp) {
+  const Outcome o =
+      RunParsimony("dpp compress " + image + " -o " + dpp + " --proposals 30000 --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+}
+
+// `svg` rendered by rsvg-convert at width x height over white, as BGR.
+cv::Mat RenderSvg(const std::string& svg, int width, int height, const std::string& png) {
+  const std::string command = std::string("'") + PARSIMONY_RSVG_CONVERT + "' -w " +
+                              std::to_string(width) + " -h " + std::to_string(height) +
+                              " -b white -o '" + png + "' '" + svg + "'";
+  if (std::system(command.c_str()) != 0) {
+    ADD_FAILURE() << "failed: " << command;
+    return cv::Mat();
+  }
+  return cv::imread(png, cv::IMREAD_COLOR);
+}
+
+std::set<std::string> FilesIn(const TempDir& dir) {
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir.path())) {
+    names.insert(entry.path().filename().string());
+  }
+  return names;
+}
+
+TEST(DppCliTest, SvgOfTheTrianglesRendersLikeThePngDecode) {
+  TempDir dir;
+  const std::string in = WriteImage(dir, "img.png");
+  Compress(in, dir.File("img.dpp"));
+
+  Outcome o = RunParsimony("dpp decompress " + dir.File("img.dpp") + " -o " + dir.File("d.png") +
+                           " --svg " + dir.File("d.svg") + " --report " + dir.File("r.json") +
+                           " --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const std::string svg = ReadText(dir.File("d.svg"));
+  EXPECT_NE(svg.find("width=\"128\" height=\"96\" viewBox=\"0 0 128 96\""), std::string::npos);
+  EXPECT_NE(svg.find("gradientUnits=\"userSpaceOnUse\""), std::string::npos);
+  const nlohmann::json report = nlohmann::json::parse(ReadText(dir.File("r.json")));
+  const int triangles = report["result"]["triangles"].get<int>();
+  // One path per triangle; n points, h of them on the hull (3 <= h <= n),
+  // make 2n - h - 2 triangles.
+  const int points = report["result"]["points"].get<int>();
+  EXPECT_EQ(Count(svg, "<path"), triangles);
+  EXPECT_GE(triangles, points - 2);
+  EXPECT_LE(triangles, 2 * points - 5);
+  EXPECT_LE(Count(svg, "<linearGradient"), triangles);
+  // Without it, antialiasing leaves seams between the triangles.
+  EXPECT_NE(svg.find("shape-rendering=\"crispEdges\""), std::string::npos);
+
+  const cv::Mat decoded = cv::imread(dir.File("d.png"), cv::IMREAD_COLOR);
+  const cv::Mat rendered = RenderSvg(dir.File("d.svg"), 128, 96, dir.File("svg.png"));
+  ASSERT_FALSE(rendered.empty());
+  ASSERT_EQ(rendered.size(), decoded.size());
+  const double ssim = testing::Ssim(rendered, decoded);
+  std::printf("%d triangles, %zu SVG bytes; SVG vs PNG decode: SSIM %.4f, PSNR %.2f dB\n",
+              triangles, svg.size(), ssim, testing::Psnr(rendered, decoded));
+  RecordProperty("ssim", std::to_string(ssim));
+  EXPECT_GE(ssim, 0.9);
+
+  // --svg alone, at --scale 2: the SVG has the decoded size and no PNG
+  // appears; it matches the PNG decoded at that scale.
+  const std::set<std::string> before = FilesIn(dir);
+  o = RunParsimony("dpp decompress " + dir.File("img.dpp") + " --scale 2 --svg " +
+                   dir.File("big.svg") + " --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  std::set<std::string> after = FilesIn(dir);
+  after.erase("big.svg");
+  EXPECT_EQ(after, before);
+  EXPECT_NE(ReadText(dir.File("big.svg")).find("viewBox=\"0 0 256 192\""), std::string::npos);
+  o = RunParsimony("dpp decompress " + dir.File("img.dpp") + " --scale 2 -o " +
+                   dir.File("big.png") + " --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const cv::Mat big = RenderSvg(dir.File("big.svg"), 256, 192, dir.File("big_svg.png"));
+  ASSERT_FALSE(big.empty());
+  const double big_ssim = testing::Ssim(big, cv::imread(dir.File("big.png"), cv::IMREAD_COLOR));
+  std::printf("at --scale 2: SSIM %.4f\n", big_ssim);
+  EXPECT_GE(big_ssim, 0.9);
+}
+
+TEST(DppCliTest, BadAlphaIsAUsageErrorNamingTheOption) {
+  TempDir dir;
+  const std::string in = WriteImage(dir, "img.png");
+  for (const char* alpha : {"0", "1", "-3", "abc"}) {
+    const Outcome o =
+        RunParsimony("dpp compress " + in + " -o " + dir.File("x.dpp") + " --alpha " + alpha);
+    EXPECT_EQ(o.code, 2) << "--alpha " << alpha;
+    EXPECT_EQ(Lines(o.err), 1) << "--alpha " << alpha << ": " << o.err;
+    EXPECT_NE(o.err.find("--alpha"), std::string::npos) << o.err;
+    EXPECT_FALSE(fs::exists(dir.File("x.dpp")));
+  }
+}
+
+TEST(DppCliTest, MissingInputFailsTheJobWithOneLine) {
+  TempDir dir;
+  const std::string missing = dir.File("missing.png");
+  const Outcome o = RunParsimony("dpp compress " + missing + " -o " + dir.File("x.dpp"));
+  EXPECT_EQ(o.code, 1);
+  EXPECT_EQ(Lines(o.err), 1) << o.err;
+  EXPECT_NE(o.err.find(missing), std::string::npos) << o.err;
+  EXPECT_TRUE(FilesIn(dir).empty());
+}
+
+TEST(DppCliTest, BadDppFilesFailWithOneLineAndLeaveNothingBehind) {
+  TempDir dir;
+  const std::string in = WriteImage(dir, "img.png");
+  Compress(in, dir.File("img.dpp"));
+  const std::string bytes = ReadText(dir.File("img.dpp"));
+  ASSERT_GT(bytes.size(), 20u);
+  dir.Write("cut.dpp", bytes.substr(0, bytes.size() / 2));
+  dir.Write("foreign.dpp", ReadText(in));  // a PNG under a .dpp name
+  dir.Write("empty.dpp", "");
+  const std::set<std::string> files = FilesIn(dir);
+  for (const char* name : {"cut.dpp", "foreign.dpp", "empty.dpp"}) {
+    const Outcome o = RunParsimony("dpp decompress " + dir.File(name) + " -o " +
+                                   dir.File("out.png") + " --svg " + dir.File("out.svg"));
+    EXPECT_EQ(o.code, 1) << name;
+    EXPECT_EQ(Lines(o.err), 1) << name << ": " << o.err;
+    EXPECT_NE(o.err.find(name), std::string::npos) << o.err;
+    EXPECT_FALSE(fs::exists(dir.File("out.png"))) << name;
+    EXPECT_FALSE(fs::exists(dir.File("out.svg"))) << name;
+    // Nothing else either: no temporary of an atomic write.
+    EXPECT_EQ(FilesIn(dir), files) << name;
+  }
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
