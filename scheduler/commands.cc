@@ -2,6 +2,7 @@
 #include "scheduler/check_command.h"
 #include "scheduler/command.h"
 #include "scheduler/dpp_command.h"
+#include "scheduler/dpp_lines_command.h"
 #include "scheduler/sketch_command.h"
 
 namespace parsimony::scheduler {
@@ -14,6 +15,8 @@ const std::vector<CommandInfo>& JobCommands() {
        ".svg", MakeSketchCommand},
       {"dpp compress", "image to colored Delaunay points, a .dpp file (thesis 6.3.4)", ".dpp",
        MakeDppCompressCommand},
+      {"dpp lines", "line network (vessels, roads, grout) as SVG polylines (thesis 6.3.1)", ".svg",
+       MakeDppLinesCommand},
       {"dpp decompress", "a .dpp file to a PNG at any --scale", ".png", MakeDppDecompressCommand,
        {".dpp"}},
   };

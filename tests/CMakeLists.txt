@@ -33,6 +33,8 @@ add_executable(parsimony_make_examples support/make_examples.cc)
 target_link_libraries(parsimony_make_examples PRIVATE parsimony_test_support)
 add_executable(parsimony_image_tool support/image_tools.cc)
 target_link_libraries(parsimony_image_tool PRIVATE parsimony_test_support)
+add_executable(parsimony_make_network support/make_network.cc)
+target_link_libraries(parsimony_make_network PRIVATE parsimony_test_support)
 add_executable(parsimony_make_drawing support/make_drawing.cc)
 target_link_libraries(parsimony_make_drawing PRIVATE parsimony_test_support)
 

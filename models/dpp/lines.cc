@@ -79,42 +79,84 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
   length_b_px_ = options.length_b_fraction * std::hypot(image.cols, image.rows);
   cv::Mat gray = Gray32(image);
   if (options.smoothing_px > 0) cv::GaussianBlur(gray, gray, cv::Size(), options.smoothing_px);
-  // Central differences: the derivative per pixel.
-  cv::Sobel(gray, gx_, CV_32F, 1, 0, 3, 1.0 / 8);
-  cv::Sobel(gray, gy_, CV_32F, 0, 1, 3, 1.0 / 8);
-  cv::magnitude(gx_, gy_, magnitude_);
+  cv::Mat gx, gy;
+  // Sobel / 8: the derivative per pixel.
+  cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8);
+  cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8);
+  cv::magnitude(gx, gy, magnitude_);
   std::vector<float> values(magnitude_.begin<float>(), magnitude_.end<float>());
   const size_t k = std::min(values.size() - 1,
                             static_cast<size_t>(options.gradient_percentile / 100 * values.size()));
   std::nth_element(values.begin(), values.begin() + k, values.end());
   // A blank image has no gradient to normalize: keep the raw scale.
   const double scale = values[k] > 1e-4 ? 1.0 / values[k] : 1.0;
-  gx_ *= scale;
-  gy_ *= scale;
+  gx *= scale;
+  gy *= scale;
   magnitude_ *= scale;
+  // The summand of eq. 6.9 depends on the edge's direction, so it cannot be
+  // summed once per pixel; it can per direction. For each of kOrientations
+  // edge directions: exp(−µ |∇I·n|) per pixel, averaged across the band
+  // (a line filter along n). An edge then reads one map along its length,
+  // one sample per pixel, instead of recomputing the band: the hot loop of
+  // every birth. The direction is off by at most half a step (7.5°),
+  // which changes |∇I·n| of a well-aligned edge by under 1 %.
+  const int half = static_cast<int>(std::ceil(options.band_px));
+  for (int o = 0; o < kOrientations; ++o) {
+    const double theta = M_PI * o / kOrientations;
+    const double nx = -std::sin(theta), ny = std::cos(theta);
+    cv::Mat m(gray.size(), CV_32F);
+    for (int y = 0; y < m.rows; ++y) {
+      const float* rx = gx.ptr<float>(y);
+      const float* ry = gy.ptr<float>(y);
+      float* out = m.ptr<float>(y);
+      for (int x = 0; x < m.cols; ++x) {
+        out[x] = static_cast<float>(std::exp(-options.mu * std::fabs(rx[x] * nx + ry[x] * ny)));
+      }
+    }
+    if (options.band_px > 0) {
+      // Samples every 0.5 px across [−band, band], splatted bilinearly.
+      cv::Mat kernel(2 * half + 1, 2 * half + 1, CV_32F, cv::Scalar(0));
+      const int samples = static_cast<int>(std::ceil(2 * options.band_px / 0.5)) + 1;
+      for (int j = 0; j < samples; ++j) {
+        const double t = -options.band_px + 2 * options.band_px * j / (samples - 1);
+        const double px = half + t * nx, py = half + t * ny;
+        const int x0 = static_cast<int>(std::floor(px)), y0 = static_cast<int>(std::floor(py));
+        const double fx = px - x0, fy = py - y0;
+        for (int dy = 0; dy < 2; ++dy) {
+          for (int dx = 0; dx < 2; ++dx) {
+            const int xx = std::min(x0 + dx, 2 * half), yy = std::min(y0 + dy, 2 * half);
+            kernel.at<float>(yy, xx) +=
+                static_cast<float>((dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) / samples);
+          }
+        }
+      }
+      cv::filter2D(m, m, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    }
+    summand_[o] = m;
+  }
 }
 
-double LineEnergy::DataTerm(const Vec2& a, const Vec2& b) const {
+double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
+  // The same samples, summed in the same order, whichever way the edge is
+  // handed over: the energy must not depend on CGAL's orientation of it,
+  // to the last bit.
+  const bool swap = std::make_pair(q.x(), q.y()) < std::make_pair(p.x(), p.y());
+  const Vec2& a = swap ? q : p;
+  const Vec2& b = swap ? p : q;
   const Vec2 d = b - a;
   const double length = d.norm();
   if (length < 1e-9) return 1 - options_.gamma;
-  const Vec2 t = d / length;
-  const Vec2 n(-t.y(), t.x());
+  double theta = std::atan2(d.y(), d.x());
+  if (theta < 0) theta += M_PI;
+  const int o = static_cast<int>(std::lround(theta / (M_PI / kOrientations))) % kOrientations;
+  const cv::Mat& m = summand_[o];
   const int steps = std::max(1, static_cast<int>(std::ceil(length)));
-  // Across the band in steps of at most 0.75 px.
-  const int across = options_.band_px > 0 ? static_cast<int>(std::ceil(options_.band_px / 0.75)) : 0;
   double sum = 0;
-  int count = 0;
   for (int s = 0; s < steps; ++s) {
     const Vec2 c = a + d * ((s + 0.5) / steps);
-    for (int j = -across; j <= across; ++j) {
-      const Vec2 p = across > 0 ? Vec2(c + n * (options_.band_px * j / across)) : c;
-      const double g = Bilinear(gx_, p.x(), p.y()) * n.x() + Bilinear(gy_, p.x(), p.y()) * n.y();
-      sum += std::exp(-options_.mu * std::fabs(g));
-      ++count;
-    }
+    sum += Bilinear(m, c.x(), c.y());
   }
-  return sum / count - options_.gamma;
+  return sum / steps - options_.gamma;
 }
 
 double LineEnergy::LengthPenalty(const Vec2& a, const Vec2& b) const {
@@ -131,6 +173,9 @@ double LineEnergy::ConnectivityPenalty(const VertexView& v) const {
   }
   if (dirs.empty()) return 0;
   if (dirs.size() == 1) return 1;
+  // δ: the largest cosine between two active edges leaving p. Close to 1,
+  // the two run side by side (a zigzag, or a ladder of parallel edges on
+  // one thick line); the penalty rises to 1 there.
   double delta = -1;
   for (size_t i = 0; i < dirs.size(); ++i) {
     for (size_t j = i + 1; j < dirs.size(); ++j) delta = std::max(delta, dirs[i].dot(dirs[j]));

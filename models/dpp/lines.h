@@ -7,11 +7,15 @@
 //
 // w_l(e) = S_{a,b}(|e|) penalizes edges shorter than about b/2; w_c(p) is 0
 // at a vertex without active edges, 1 at a free end, and at a vertex with
-// several active edges a penalty that rises to 1 as the sharpest angle
-// between two of them closes: 1 − S_{a,b}(δ), δ the largest cosine between
-// the directions of two active edges. (Printed as S_{a,b}(δ), the term would
-// reward sharp angles and punish straight lines; the text asks for the
-// opposite, and the complement does that.)
+// several a penalty that rises to 1 as the sharpest angle between two of its
+// active edges closes: 1 − S_{a,b}(δ), δ the largest cosine between the
+// directions of two active edges leaving p (midpoint δ = b/2, about 61°).
+// Printed as S_{a,b}(δ), the term would reward sharp angles and punish
+// straight lines; the text asks for the opposite, and the complement does
+// that. (A reading that only asks each vertex for one smooth pass, i.e.
+// S_{a,b} of the straightest pair, was tried: it lets parallel active edges
+// stack into ladders along thick lines, 700 edges where 75 do; see
+// docs/dpp.md.)
 //
 // S_e, "the pixels covered by e", is the edge drawn as a band of ±band_px
 // around it: an edge along the centre of a thin dark line then covers both
@@ -20,6 +24,7 @@
 #ifndef PARSIMONY_MODELS_DPP_LINES_H_
 #define PARSIMONY_MODELS_DPP_LINES_H_
 
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -35,7 +40,7 @@ namespace parsimony::models::dpp {
 
 struct LineNetworkOptions {
   // α of eq. 6.8, in (0, 1): higher gives fewer, longer, smoother lines.
-  double alpha = 0.1;
+  double alpha = 0.3;
   // µ and γ of eq. 6.9: sensitivity to the gradient (> 0) and the offset
   // that makes well-aligned edges negative, in (0, 1).
   double mu = 8;
@@ -52,10 +57,10 @@ struct LineNetworkOptions {
   // Gaussian smoothing (px) of the image before its gradient; >= 0.
   double smoothing_px = 1.0;
   // Half-width (px) of the band of pixels an edge covers; >= 0.
-  double band_px = 1.5;
+  double band_px = 2.5;
   // Gradients are divided by this percentile of their magnitudes, so that
   // µ means the same on faint and on contrasted images; in (0, 100].
-  double gradient_percentile = 99;
+  double gradient_percentile = 99.9;
   // The process: poisson (λ of eq. 6.5), relocation radius, point cap.
   ProcessOptions process;
 
@@ -83,13 +88,20 @@ class LineEnergy : public LocalEnergy {
   const cv::Mat& gradient_magnitude() const { return magnitude_; }
 
  private:
+  static constexpr int kOrientations = 12;
   LineNetworkOptions options_;
   double length_b_px_ = 0;
-  cv::Mat gx_, gy_, magnitude_;  // CV_32F, gradient / its percentile
+  cv::Mat magnitude_;  // CV_32F, |∇I| / its percentile
+  // Per edge direction kπ/12: the summand of eq. 6.9 averaged across the band.
+  std::array<cv::Mat, kOrientations> summand_;
 };
 
 struct LineRunOptions {
+  LineRunOptions() { anneal.initial_temperature = 1.0; }
   LineNetworkOptions model;
+  // Hot enough at the start (T0 = 1, about the cost of two free ends) for
+  // chains of edges to grow through the uphill first steps; 300,000
+  // proposals: a 565x584 image in ~5 s on one core.
   AnnealOptions anneal;
 
   Status Check() const;

@@ -362,6 +362,7 @@ void DelaunayProcess::Rebuild(const Snapshot& s) {
     VertexHandle v = dt_.insert(Point(corners[i].x(), corners[i].y()));
     v->info().id = i;
     v->info().index = -1;
+    corners_[i] = v;
   }
   for (size_t i = 0; i < s.points.size(); ++i) Insert(s.points[i], s.ids[i]);
   edge_marks_ = std::unordered_set<uint64_t>(s.edges.begin(), s.edges.end());
@@ -568,27 +569,23 @@ Proposal DelaunayProcess::ProposeMarkAlteration(Rng& rng) {
   // q(e) = (1/N)(1/deg a + 1/deg b), unchanged by the flip, so symmetric.
   const int n = num_points();
   const int pick = static_cast<int>(rng.UniformInt(uint64_t(n + 4)));
-  VertexHandle v;
-  if (pick < n) {
-    v = points_[pick];
-  } else {
-    int corner = pick - n;
-    for (auto it = dt_.finite_vertices_begin(); it != dt_.finite_vertices_end(); ++it) {
-      if (it->info().index < 0 && corner-- == 0) {
-        v = it;
-        break;
-      }
-    }
-  }
+  VertexHandle v = pick < n ? points_[pick] : corners_[pick - n];
   const bool edge = o.edge_marks && (!o.face_marks || rng.Uniform() < 0.5);
+  // Candidates in id order: CGAL's circulators start wherever its internal
+  // structure happens to, which must not steer the chain.
   if (edge) {
     p.move = kAlterEdge;
-    std::vector<Delaunay::Edge> edges;
+    std::vector<std::pair<uint32_t, Delaunay::Edge>> edges;
     auto e = dt_.incident_edges(v), done = e;
     do {
-      if (!dt_.is_infinite(e)) edges.push_back(*e);
+      if (dt_.is_infinite(e)) continue;
+      const VertexHandle a = e->first->vertex(Delaunay::ccw(e->second));
+      const VertexHandle b = e->first->vertex(Delaunay::cw(e->second));
+      edges.push_back({(a == v ? b : a)->info().id, *e});
     } while (++e != done);
-    const auto& [f, i] = edges[rng.UniformInt(uint64_t(edges.size()))];
+    std::sort(edges.begin(), edges.end(),
+              [](const auto& x, const auto& y) { return x.first < y.first; });
+    const auto& [f, i] = edges[rng.UniformInt(uint64_t(edges.size()))].second;
     const double before = EdgePatch(f, i).energy;
     VertexHandle a = f->vertex(Delaunay::ccw(i)), b = f->vertex(Delaunay::cw(i));
     const uint64_t k = EdgeKey(a->info().id, b->info().id);
@@ -601,8 +598,11 @@ Proposal DelaunayProcess::ProposeMarkAlteration(Rng& rng) {
     return p;
   }
   p.move = kAlterFace;
-  const std::vector<FaceHandle> faces = IncidentFaces(v);
-  FaceHandle f = faces[rng.UniformInt(uint64_t(faces.size()))];
+  std::vector<std::pair<FaceKey, FaceHandle>> faces;
+  for (FaceHandle g : IncidentFaces(v)) faces.push_back({KeyOf(g), g});
+  std::sort(faces.begin(), faces.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  FaceHandle f = faces[rng.UniformInt(uint64_t(faces.size()))].second;
   const double before = PatchOf({f}, {}).energy;
   const FaceKey k = KeyOf(f);
   if (!face_marks_.erase(k)) face_marks_.insert(k);

@@ -30,6 +30,7 @@
 #ifndef PARSIMONY_MODELS_DPP_PROCESS_H_
 #define PARSIMONY_MODELS_DPP_PROCESS_H_
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <unordered_set>
@@ -221,6 +222,7 @@ class DelaunayProcess {
   std::shared_ptr<const ProcessProblem> problem_;
   Delaunay dt_;
   std::vector<VertexHandle> points_;
+  std::array<VertexHandle, 4> corners_;
   // The simplices with mark 1 (the others have mark 0).
   std::unordered_set<uint64_t> edge_marks_;
   std::unordered_set<FaceKey, FaceKeyHash> face_marks_;
@@ -236,7 +238,7 @@ struct AnnealOptions {
   // Proposals in all (over replicas); >= 1000.
   int64_t proposals = 300000;
   // 0 < final < initial.
-  double initial_temperature = 0.05;
+  double initial_temperature = 0.3;
   double final_temperature = 1e-4;
   int num_chains = 1;
   uint64_t seed = 1;

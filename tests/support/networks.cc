@@ -301,7 +301,7 @@ LineNetwork GenerateVesselTree(const VesselTreeOptions& o) {
     for (int attempt = 0; attempt < kTries; ++attempt) {
       const double h0 = b.heading + b.side * rng.Uniform(25, 50) * M_PI / 180;
       const double length =
-          base_length * std::pow(0.75, b.level) * rng.Uniform(0.8, 1.2) * (1 - 0.08 * attempt);
+          base_length * std::pow(o.length_decay, b.level) * rng.Uniform(0.8, 1.2) * (1 - 0.08 * attempt);
       // At most ~35 degrees of steady turn plus a few degrees of wiggle.
       const double curvature = rng.Uniform(-0.6, 0.6) / length;
       const double wiggle = rng.Uniform(0, 0.08);

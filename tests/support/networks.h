@@ -29,6 +29,7 @@ struct VesselTreeOptions {
   int depth = 5;                  // levels of bifurcation below the root, >= 0
   double root_width_px = 5;       // vessel width at the root; x0.75 per level
   double min_width_px = 1.5;      // never thinner than this, px
+  double length_decay = 0.75;     // branch length x this per level (the root's: 22 % of the short side)
   double noise_sigma = 6;         // gaussian pixel noise per channel, 0..255 units
   uint64_t seed = 1;
 };

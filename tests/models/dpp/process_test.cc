@@ -44,6 +44,7 @@ class MixedEnergy : public LineEnergy {
 std::shared_ptr<ProcessProblem> Problem(bool edges, bool faces) {
   const cv::Mat img = Scene(64, 48);
   LineNetworkOptions o;
+  o.alpha = 0.1;  // many points and active edges: every kind of move happens
   auto energy = std::make_shared<MixedEnergy>(img, o);
   ProcessOptions po;
   po.edge_marks = edges;

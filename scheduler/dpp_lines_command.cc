@@ -1,0 +1,102 @@
+// `parsimony dpp lines in.png -o out.svg`: the active edges of a Delaunay
+// point process (models/dpp/lines.h, thesis 6.3.1) as SVG polylines.
+#include "scheduler/dpp_lines_command.h"
+
+#include "io/image.h"
+#include "io/svg.h"
+#include "models/dpp/lines.h"
+#include "scheduler/parallel.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace dpp = models::dpp;
+
+class DppLinesCommand final : public Command {
+ public:
+  void RegisterFlags(FlagParser& flags) override {
+    flags.AddDouble("alpha", &options_.model.alpha,
+                    "prior against fidelity, in (0, 1): higher gives fewer, longer lines");
+    flags.AddDouble("beta", &options_.model.beta,
+                    "weight of the connectivity term (free ends, sharp turns), >= 0");
+    flags.AddDouble("band", &options_.model.band_px,
+                    "half-width in px of the pixels an edge covers: about the lines' half-width");
+    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing");
+    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas");
+    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px (> 0)");
+  }
+  Status CheckOptions() const override {
+    const dpp::LineNetworkOptions& m = options_.model;
+    if (!(m.alpha > 0 && m.alpha < 1)) {
+      return InvalidArgument("option --alpha = " + std::to_string(m.alpha) + " must be in (0, 1)");
+    }
+    if (!(m.beta >= 0)) return InvalidArgument("option --beta must be >= 0");
+    if (!(m.band_px >= 0)) return InvalidArgument("option --band must be >= 0");
+    if (options_.anneal.proposals < 1000) {
+      return InvalidArgument("option --proposals must be >= 1000");
+    }
+    if (options_.anneal.num_chains < 1) return InvalidArgument("option --chains must be >= 1");
+    if (!(stroke_width_ > 0)) return InvalidArgument("option --stroke-width must be > 0");
+    return options_.Check();
+  }
+  StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
+    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
+    if (!image.ok()) return image.status();
+    dpp::LineRunOptions o = options_;
+    o.anneal.seed = ctx.seed;
+    o.anneal.image_id = ctx.image_id;
+    OpenMpExecutor executor(ctx.num_threads);
+    RunSummary summary;
+    auto callback = [&](const TemperingProgress& p) {
+      ctx.progress->Update("dpp lines: " + ctx.input, p.proposals, p.best_energy);
+      return true;
+    };
+    StatusOr<dpp::LineNetwork> network =
+        dpp::ExtractLineNetwork(image->pixels, o, executor, callback, &summary);
+    if (!network.ok()) return network.status();
+    double length = 0;
+    for (const Polyline& l : network->lines) {
+      for (size_t i = 0; i + 1 < l.points.size(); ++i) length += (l.points[i + 1] - l.points[i]).norm();
+    }
+    if (!ctx.output.empty()) {
+      io::SvgDocument doc;
+      doc.width_px = image->pixels.cols;
+      doc.height_px = image->pixels.rows;
+      io::SvgPath path;
+      path.id = "network";
+      path.polylines = network->lines;
+      io::SvgStroke stroke;
+      stroke.paint = Rgba{0.85, 0.1, 0.1, 1};
+      stroke.width_px = stroke_width_;
+      stroke.cap = io::SvgLineCap::kRound;
+      stroke.join = io::SvgLineJoin::kRound;
+      path.stroke = stroke;
+      doc.elements.push_back(path);
+      PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(ctx.output, doc));
+    }
+    return nlohmann::json{
+        {"brief", ctx.input + ": " + std::to_string(network->lines.size()) + " polylines, " +
+                      std::to_string(network->num_active_edges) + " active edges, " +
+                      std::to_string(network->num_points) + " points"},
+        {"polylines", network->lines.size()},
+        {"active_edges", network->num_active_edges},
+        {"points", network->num_points},
+        {"length_px", length},
+        {"alpha", o.model.alpha},
+        {"run", {{"termination", TerminationName(summary.termination)},
+                 {"brief", summary.BriefReport()},
+                 {"best_energy", summary.best_energy},
+                 {"proposals", summary.proposals},
+                 {"seconds", summary.wall_seconds}}}};
+  }
+
+ private:
+  dpp::LineRunOptions options_;
+  double stroke_width_ = 1.5;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeDppLinesCommand() { return std::make_unique<DppLinesCommand>(); }
+
+}  // namespace parsimony::scheduler
