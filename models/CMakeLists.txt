@@ -2,6 +2,7 @@
 # images as cv::Mat and return engine geometry: no files, no threads.
 add_library(parsimony_models STATIC
   dpp/compression.cc
+  dpp/contour.cc
   dpp/image_stats.cc
   dpp/lines.cc
   dpp/process.cc
@@ -17,3 +18,4 @@ add_library(parsimony::models ALIAS parsimony_models)
 target_include_directories(parsimony_models PUBLIC ${PARSIMONY_ROOT})
 target_link_libraries(parsimony_models PUBLIC
   parsimony::engine ${OpenCV_LIBS} Ceres::ceres CGAL::CGAL)
+target_link_libraries(parsimony_models PRIVATE PkgConfig::FLANN)  # dpp/contour.cc: nearest scribbled colour

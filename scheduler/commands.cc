@@ -2,6 +2,7 @@
 #include "scheduler/check_command.h"
 #include "scheduler/command.h"
 #include "scheduler/dpp_command.h"
+#include "scheduler/dpp_contour_command.h"
 #include "scheduler/dpp_lines_command.h"
 #include "scheduler/sketch_command.h"
 
@@ -17,6 +18,8 @@ const std::vector<CommandInfo>& JobCommands() {
        MakeDppCompressCommand},
       {"dpp lines", "line network (vessels, roads, grout) as SVG polylines (thesis 6.3.1)", ".svg",
        MakeDppLinesCommand},
+      {"dpp contour", "object outline as closed polygons from blue/red scribbles (thesis 6.3.3)",
+       ".svg", MakeDppContourCommand},
       {"dpp decompress", "a .dpp file to a PNG at any --scale", ".png", MakeDppDecompressCommand,
        {".dpp"}},
   };

@@ -18,6 +18,7 @@
 #include "tests/io/temp_dir.h"
 #include "tests/scheduler/run_parsimony.h"
 #include "tests/support/metrics.h"
+#include "tests/support/networks.h"
 
 namespace parsimony::scheduler {
 namespace {
@@ -175,6 +176,98 @@ TEST(DppCliTest, BadDppFilesFailWithOneLineAndLeaveNothingBehind) {
     EXPECT_FALSE(fs::exists(dir.File("out.svg"))) << name;
     // Nothing else either: no temporary of an atomic write.
     EXPECT_EQ(FilesIn(dir), files) << name;
+  }
+}
+
+// `dpp contour`: a generated scene (a polygon with one blue and one red
+// scribble) at a small size, so that a run takes about a second.
+struct ContourFiles {
+  std::string image, scribbles;
+  cv::Mat mask;  // the true object
+};
+
+ContourFiles WriteContourScene(const TempDir& dir) {
+  testing::ContourSceneOptions o;
+  o.width = 128;
+  o.height = 96;
+  const testing::ContourScene scene = testing::GenerateContourScene(o);
+  ContourFiles f{dir.File("scene.png"), dir.File("scribbles.png"), scene.mask};
+  cv::imwrite(f.image, scene.image);
+  cv::imwrite(f.scribbles, scene.scribbles);
+  return f;
+}
+
+TEST(DppContourCliTest, SvgOutlineCoversTheObject) {
+  TempDir dir;
+  const ContourFiles f = WriteContourScene(dir);
+  const Outcome o = RunParsimony("dpp contour " + f.image + " --scribbles " + f.scribbles +
+                                 " -o " + dir.File("out.svg") + " --report " +
+                                 dir.File("r.json") + " --proposals 40000 --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  ASSERT_TRUE(fs::exists(dir.File("out.svg")));
+  const std::string svg = ReadText(dir.File("out.svg"));
+  EXPECT_EQ(Count(svg, "<path"), 1);
+  EXPECT_NE(svg.find("fill-rule=\"evenodd\""), std::string::npos);
+  const nlohmann::json report = nlohmann::json::parse(ReadText(dir.File("r.json")));
+  EXPECT_GE(report["result"]["polygons"].get<int>(), 1);
+  EXPECT_GE(report["result"]["vertices"].get<int>(), 3);
+  // Rendered over white, the translucent fill tints the object.
+  const cv::Mat rendered = RenderSvg(dir.File("out.svg"), 128, 96, dir.File("out.png"));
+  ASSERT_FALSE(rendered.empty());
+  cv::Mat tinted;
+  cv::inRange(rendered, cv::Scalar(0, 0, 0), cv::Scalar(255, 240, 240), tinted);
+  const double iou = testing::MaskIoU(tinted, f.mask);
+  std::printf("dpp contour at 128 x 96: %d vertices, rendered IoU %.3f\n",
+              report["result"]["vertices"].get<int>(), iou);
+  EXPECT_GE(iou, 0.85);
+}
+
+TEST(DppContourCliTest, MissingScribblesOptionIsAUsageError) {
+  TempDir dir;
+  const ContourFiles f = WriteContourScene(dir);
+  const Outcome o = RunParsimony("dpp contour " + f.image + " -o " + dir.File("out.svg"));
+  EXPECT_EQ(o.code, 2);
+  EXPECT_EQ(Lines(o.err), 1) << o.err;
+  EXPECT_NE(o.err.find("--scribbles"), std::string::npos) << o.err;
+  EXPECT_FALSE(fs::exists(dir.File("out.svg")));
+}
+
+TEST(DppContourCliTest, BadAlphaIsAUsageErrorNamingTheOption) {
+  TempDir dir;
+  const ContourFiles f = WriteContourScene(dir);
+  const Outcome o = RunParsimony("dpp contour " + f.image + " --scribbles " + f.scribbles +
+                                 " -o " + dir.File("out.svg") + " --alpha 1");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_EQ(Lines(o.err), 1) << o.err;
+  EXPECT_NE(o.err.find("--alpha"), std::string::npos) << o.err;
+}
+
+TEST(DppContourCliTest, BadScribblesFailWithOneLineThatSaysWhatToDo) {
+  TempDir dir;
+  const ContourFiles f = WriteContourScene(dir);
+  const cv::Mat scribbles = cv::imread(f.scribbles, cv::IMREAD_COLOR);
+  cv::Mat small;
+  cv::resize(scribbles, small, cv::Size(64, 48), 0, 0, cv::INTER_NEAREST);
+  cv::imwrite(dir.File("small.png"), small);
+  cv::Mat blue, no_blue = scribbles.clone();
+  cv::inRange(scribbles, cv::Scalar(255, 0, 0), cv::Scalar(255, 0, 0), blue);
+  no_blue.setTo(cv::Scalar(255, 255, 255), blue);
+  cv::imwrite(dir.File("no_blue.png"), no_blue);
+  const struct {
+    std::string file, expected;
+  } cases[] = {
+      {"small.png",
+       "scribbles are 64x48 but the image is 128x96: draw them on a copy of the image"},
+      {"no_blue.png", "draw at least one blue (object) and one red (background) stroke"},
+      {"missing.png", "missing.png"},
+  };
+  for (const auto& c : cases) {
+    const Outcome o = RunParsimony("dpp contour " + f.image + " --scribbles " + dir.File(c.file) +
+                                   " -o " + dir.File("out.svg"));
+    EXPECT_EQ(o.code, 1) << c.file;
+    EXPECT_EQ(Lines(o.err), 1) << c.file << ": " << o.err;
+    EXPECT_NE(o.err.find(c.expected), std::string::npos) << o.err;
+    EXPECT_FALSE(fs::exists(dir.File("out.svg"))) << c.file;
   }
 }
 

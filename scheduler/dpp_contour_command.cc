@@ -1,0 +1,137 @@
+// `parsimony dpp contour in.png --scribbles s.png -o out.svg`: the outline
+// of the object the blue strokes of s.png mark, against the background its
+// red strokes mark, as closed polygons (models/dpp/contour.h, thesis 6.3.3).
+#include "scheduler/dpp_contour_command.h"
+
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "io/image.h"
+#include "io/svg.h"
+#include "models/dpp/contour.h"
+#include "scheduler/parallel.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace dpp = models::dpp;
+
+// The rings as one even-odd path, so that holes show as holes: filled
+// translucent, so that the image shows through where the SVG is laid over
+// it, and stroked 1 px.
+io::SvgDocument ContourSvg(int width, int height, const std::vector<Polyline>& rings) {
+  io::SvgDocument doc;
+  doc.width_px = width;
+  doc.height_px = height;
+  io::SvgPath path;
+  path.id = "object";
+  path.polylines = rings;
+  path.fill = Rgba{0.0, 0.45, 1.0, 0.35};
+  path.fill_rule = io::SvgFillRule::kEvenOdd;
+  io::SvgStroke stroke;
+  stroke.paint = Rgba{0.0, 0.2, 0.8, 1.0};
+  stroke.width_px = 1.0;
+  stroke.join = io::SvgLineJoin::kRound;
+  path.stroke = stroke;
+  doc.elements.push_back(std::move(path));
+  return doc;
+}
+
+class DppContourCommand final : public Command {
+ public:
+  void RegisterFlags(FlagParser& flags) override {
+    flags.AddString("scribbles", &scribbles_,
+                    "required: strokes on a copy of INPUT (same size), pure blue (RGB 0,0,255) "
+                    "on the object and pure red (RGB 255,0,0) on the background, +-60 per "
+                    "channel; other pixels are ignored (in a batch every job reads this file)");
+    flags.AddDouble("alpha", &options_.model.alpha,
+                    "simplicity against fidelity, in (0, 1): higher gives fewer polygon vertices");
+    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing (>= 1000)");
+    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas (>= 1)");
+  }
+
+  Status CheckOptions() const override {
+    if (scribbles_.empty()) {
+      return InvalidArgument(
+          "option --scribbles PATH is required: an image the size of the input with blue "
+          "(object) and red (background) strokes");
+    }
+    if (!(options_.model.alpha > 0 && options_.model.alpha < 1)) {
+      std::ostringstream err;
+      err << "option --alpha = " << options_.model.alpha << " must be in (0, 1)";
+      return InvalidArgument(err.str());
+    }
+    if (options_.anneal.proposals < 1000) {
+      return InvalidArgument("option --proposals = " + std::to_string(options_.anneal.proposals) +
+                             " must be >= 1000");
+    }
+    if (options_.anneal.num_chains < 1) {
+      return InvalidArgument("option --chains = " + std::to_string(options_.anneal.num_chains) +
+                             " must be >= 1");
+    }
+    return options_.Check();
+  }
+
+  StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
+    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
+    if (!image.ok()) return image.status();
+    io::ImageLoadOptions load = ctx.load;
+    load.color = io::ImageLoadOptions::Color::kBgr;
+    StatusOr<io::LoadedImage> scribbles = io::LoadImage(scribbles_, load);
+    if (!scribbles.ok()) return scribbles.status();
+
+    dpp::ContourRunOptions o = options_;
+    o.anneal.seed = ctx.seed;
+    o.anneal.image_id = ctx.image_id;
+    OpenMpExecutor executor(ctx.num_threads);
+    RunSummary summary;
+    auto callback = [&](const TemperingProgress& p) {
+      ctx.progress->Update("dpp contour: " + ctx.input, p.proposals, p.best_energy);
+      return true;
+    };
+    StatusOr<dpp::ContourResult> result =
+        dpp::ExtractContour(image->pixels, scribbles->pixels, o, executor, callback, &summary);
+    if (!result.ok()) {
+      // The model's messages about the scribbles cannot name their file.
+      const std::string& m = result.status().message();
+      if (m.find("scribbles") == std::string::npos) return result.status();
+      return Status(result.status().code(), scribbles_ + ": " + m);
+    }
+    if (!ctx.output.empty()) {
+      PARSIMONY_RETURN_IF_ERROR(
+          io::WriteSvg(ctx.output, ContourSvg(image->width, image->height, result->rings)));
+    }
+    const int object_pixels = cv::countNonZero(result->mask);
+    return nlohmann::json{
+        {"brief", ctx.input + ": " + std::to_string(result->rings.size()) +
+                      (result->rings.size() == 1 ? " polygon, " : " polygons, ") +
+                      std::to_string(result->num_vertices) + " vertices, " +
+                      std::to_string(result->num_points) + " points"},
+        {"polygons", result->rings.size()},
+        {"vertices", result->num_vertices},
+        {"points", result->num_points},
+        {"object_triangles", result->num_object_faces},
+        {"object_pixels", object_pixels},
+        {"alpha", o.model.alpha},
+        {"energy", result->energy},
+        {"run",
+         {{"termination", TerminationName(summary.termination)},
+          {"brief", summary.BriefReport()},
+          {"initial_energy", summary.initial_energy},
+          {"best_energy", summary.best_energy},
+          {"proposals", summary.proposals},
+          {"swap_acceptance", summary.swap_acceptance},
+          {"seconds", summary.wall_seconds}}}};
+  }
+
+ private:
+  dpp::ContourRunOptions options_;
+  std::string scribbles_;
+};
+
+}  // namespace
+
+std::unique_ptr<Command> MakeDppContourCommand() { return std::make_unique<DppContourCommand>(); }
+
+}  // namespace parsimony::scheduler
