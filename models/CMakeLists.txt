@@ -2,6 +2,7 @@
 # images as cv::Mat and return engine geometry: no files, no threads.
 add_library(parsimony_models STATIC
   dpp/compression.cc
+  dpp/curves.cc
   dpp/contour.cc
   dpp/image_stats.cc
   dpp/lines.cc

@@ -18,6 +18,7 @@ add_library(parsimony_cli STATIC
   dpp_command.cc
   dpp_contour_command.cc
   dpp_lines_command.cc
+  dpp_sketch_command.cc
   sketch_command.cc
 )
 target_link_libraries(parsimony_cli PUBLIC parsimony::scheduler parsimony::models)

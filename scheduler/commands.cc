@@ -4,6 +4,7 @@
 #include "scheduler/dpp_command.h"
 #include "scheduler/dpp_contour_command.h"
 #include "scheduler/dpp_lines_command.h"
+#include "scheduler/dpp_sketch_command.h"
 #include "scheduler/sketch_command.h"
 
 namespace parsimony::scheduler {
@@ -20,7 +21,10 @@ const std::vector<CommandInfo>& JobCommands() {
        MakeDppLinesCommand},
       {"dpp contour", "object outline as closed polygons from blue/red scribbles (thesis 6.3.3)",
        ".svg", MakeDppContourCommand},
-      {"dpp decompress", "a .dpp file to a PNG at any --scale", ".png", MakeDppDecompressCommand,
+      {"dpp sketch", "line drawing to cubic curves by Delaunay point process (thesis 6.3.2)",
+       ".svg", MakeDppSketchCommand},
+      {"dpp decompress", "a .dpp file to a PNG at any --scale (and --svg triangles)", ".png",
+       MakeDppDecompressCommand,
        {".dpp"}},
   };
   return kCommands;

@@ -20,7 +20,7 @@ class DppLinesCommand final : public Command {
     flags.AddDouble("beta", &options_.model.beta,
                     "weight of the connectivity term (free ends, sharp turns), >= 0");
     flags.AddDouble("band", &options_.model.band_px,
-                    "half-width in px of the pixels an edge covers: about the lines' half-width");
+                    "the widest line half-width in px looked for (>= 0.5)");
     flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing");
     flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas");
     flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px (> 0)");
@@ -31,7 +31,7 @@ class DppLinesCommand final : public Command {
       return InvalidArgument("option --alpha = " + std::to_string(m.alpha) + " must be in (0, 1)");
     }
     if (!(m.beta >= 0)) return InvalidArgument("option --beta must be >= 0");
-    if (!(m.band_px >= 0)) return InvalidArgument("option --band must be >= 0");
+    if (!(m.band_px >= 0.5)) return InvalidArgument("option --band must be >= 0.5");
     if (options_.anneal.proposals < 1000) {
       return InvalidArgument("option --proposals must be >= 1000");
     }

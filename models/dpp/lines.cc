@@ -30,8 +30,8 @@ Status LineNetworkOptions::Check() const {
     err << "LineNetworkOptions.length_b_fraction = " << length_b_fraction << " must be in (0, 1)";
   } else if (!(angle_b > 0 && angle_b <= 1)) {
     err << "LineNetworkOptions.angle_b = " << angle_b << " must be in (0, 1]";
-  } else if (!(smoothing_px >= 0) || !(band_px >= 0)) {
-    err << "LineNetworkOptions: smoothing_px and band_px must be >= 0";
+  } else if (!(smoothing_px >= 0) || !(band_px >= 0.5)) {
+    err << "LineNetworkOptions: smoothing_px must be >= 0 and band_px >= 0.5";
   } else if (!(gradient_percentile > 0 && gradient_percentile <= 100)) {
     err << "LineNetworkOptions.gradient_percentile = " << gradient_percentile
         << " must be in (0, 100]";
@@ -94,46 +94,61 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
   gy *= scale;
   magnitude_ *= scale;
   // The summand of eq. 6.9 depends on the edge's direction, so it cannot be
-  // summed once per pixel; it can per direction. For each of kOrientations
-  // edge directions: exp(−µ |∇I·n|) per pixel, averaged across the band
-  // (a line filter along n). An edge then reads one map along its length,
-  // one sample per pixel, instead of recomputing the band: the hot loop of
-  // every birth. The direction is off by at most half a step (7.5°),
+  // summed once per pixel; it can per direction: kOrientations maps, and an
+  // edge reads one along its length, one sample per pixel (the hot loop of
+  // every birth). The direction is off by at most half a step (7.5°),
   // which changes |∇I·n| of a well-aligned edge by under 1 %.
-  const int half = static_cast<int>(std::ceil(options.band_px));
+  //
+  // The pixels an edge of a line network covers: the line it stands for is
+  // a stroke of unknown half-width s, and its gradient lies on the stroke's
+  // two sides, at ±s along the normal, pointing away from the centre (a
+  // dark line) or towards it (a light one). The summand at p is
+  // exp(−µ |∇I·n|) of the weaker of the two sides, for the best s in
+  // [0.5, band_px] and the better polarity. An edge along the centre of a
+  // line then scores like one along a single contour does in eq. 6.9, and
+  // an edge along one flank, which sees a gradient on one side only, gets
+  // nothing: edges follow centerlines, not the flanks of thick lines.
+  const int scales = std::max(1, static_cast<int>(std::lround(options.band_px / 0.5)));
   for (int o = 0; o < kOrientations; ++o) {
     const double theta = M_PI * o / kOrientations;
     const double nx = -std::sin(theta), ny = std::cos(theta);
-    cv::Mat m(gray.size(), CV_32F);
-    for (int y = 0; y < m.rows; ++y) {
+    cv::Mat out_grad(gray.size(), CV_32F), in_grad(gray.size(), CV_32F);  // E+, E−
+    for (int y = 0; y < gray.rows; ++y) {
       const float* rx = gx.ptr<float>(y);
       const float* ry = gy.ptr<float>(y);
-      float* out = m.ptr<float>(y);
-      for (int x = 0; x < m.cols; ++x) {
-        out[x] = static_cast<float>(std::exp(-options.mu * std::fabs(rx[x] * nx + ry[x] * ny)));
+      float* ep = out_grad.ptr<float>(y);
+      float* em = in_grad.ptr<float>(y);
+      for (int x = 0; x < gray.cols; ++x) {
+        const double g = rx[x] * nx + ry[x] * ny;
+        ep[x] = static_cast<float>(std::exp(-options.mu * std::max(0.0, g)));
+        em[x] = static_cast<float>(std::exp(-options.mu * std::max(0.0, -g)));
       }
     }
-    if (options.band_px > 0) {
-      // Samples every 0.5 px across [−band, band], splatted bilinearly.
-      cv::Mat kernel(2 * half + 1, 2 * half + 1, CV_32F, cv::Scalar(0));
-      const int samples = static_cast<int>(std::ceil(2 * options.band_px / 0.5)) + 1;
-      for (int j = 0; j < samples; ++j) {
-        const double t = -options.band_px + 2 * options.band_px * j / (samples - 1);
-        const double px = half + t * nx, py = half + t * ny;
-        const int x0 = static_cast<int>(std::floor(px)), y0 = static_cast<int>(std::floor(py));
-        const double fx = px - x0, fy = py - y0;
-        for (int dy = 0; dy < 2; ++dy) {
-          for (int dx = 0; dx < 2; ++dx) {
-            const int xx = std::min(x0 + dx, 2 * half), yy = std::min(y0 + dy, 2 * half);
-            kernel.at<float>(yy, xx) +=
-                static_cast<float>((dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) / samples);
-          }
-        }
-      }
-      cv::filter2D(m, m, CV_32F, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    cv::Mat best(gray.size(), CV_32F, cv::Scalar(1));
+    for (int k = 1; k <= scales; ++k) {
+      const double sh = 0.5 * k;
+      // shifted(x) = map(x ± s n).
+      auto shift = [&](const cv::Mat& m, double sign) {
+        cv::Mat out;
+        const cv::Matx23d t(1, 0, sign * sh * nx, 0, 1, sign * sh * ny);
+        cv::warpAffine(m, out, t, m.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                       cv::BORDER_REPLICATE);
+        return out;
+      };
+      const cv::Mat plus_out = shift(out_grad, +1), minus_in = shift(in_grad, -1);
+      const cv::Mat plus_in = shift(in_grad, +1), minus_out = shift(out_grad, -1);
+      cv::Mat dark, light;
+      cv::max(plus_out, minus_in, dark);   // dark line: ∇I·n > 0 beyond +s, < 0 beyond −s
+      cv::max(plus_in, minus_out, light);  // light line: the reverse
+      cv::min(best, dark, best);
+      cv::min(best, light, best);
     }
-    summand_[o] = m;
+    summand_[o] = best;
   }
+  // Births where some direction sees a line: 1 − the best summand.
+  cv::Mat lowest = summand_[0].clone();
+  for (int o = 1; o < kOrientations; ++o) cv::min(lowest, summand_[o], lowest);
+  magnitude_ = 1 - lowest;
 }
 
 double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
@@ -159,6 +174,47 @@ double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
   return sum / steps - options_.gamma;
 }
 
+double LineEnergy::Support(const Vec2& p, const Vec2& direction) const {
+  double theta = std::atan2(direction.y(), direction.x());
+  if (theta < 0) theta += M_PI;
+  const int o = static_cast<int>(std::lround(theta / (M_PI / kOrientations))) % kOrientations;
+  return Bilinear(summand_[o], p.x(), p.y()) - options_.gamma;
+}
+
+void LineEnergy::ExtendFreeEnds(std::vector<Polyline>* lines) const {
+  // Free ends: polyline ends that no other polyline end shares.
+  std::map<std::pair<double, double>, int> count;
+  for (const Polyline& l : *lines) {
+    if (l.closed || l.points.size() < 2) continue;
+    ++count[{l.points.front().x(), l.points.front().y()}];
+    ++count[{l.points.back().x(), l.points.back().y()}];
+  }
+  const int width = magnitude_.cols, height = magnitude_.rows;
+  auto extend = [&](const Vec2& inner, Vec2* end) {
+    const Vec2 d = *end - inner;
+    if (d.norm() < 1e-9) return;
+    const Vec2 u = d / d.norm();
+    // March in 1 px steps while the line goes on (the summand of eq. 6.9
+    // below γ: the gradient still runs along), at most b.
+    Vec2 p = *end;
+    for (int k = 0; k < static_cast<int>(length_b_px_); ++k) {
+      const Vec2 q = p + u;
+      if (q.x() <= 0 || q.y() <= 0 || q.x() >= width || q.y() >= height) break;
+      if (Support(q, u) >= 0) break;
+      p = q;
+    }
+    *end = p;
+  };
+  for (Polyline& l : *lines) {
+    if (l.closed || l.points.size() < 2) continue;
+    const size_t n = l.points.size();
+    const bool front_free = count[{l.points.front().x(), l.points.front().y()}] == 1;
+    const bool back_free = count[{l.points.back().x(), l.points.back().y()}] == 1;
+    if (front_free) extend(l.points[1], &l.points[0]);
+    if (back_free) extend(l.points[n - 2], &l.points[n - 1]);
+  }
+}
+
 double LineEnergy::LengthPenalty(const Vec2& a, const Vec2& b) const {
   return Sigmoid((b - a).norm(), options_.length_a, length_b_px_);
 }
@@ -173,14 +229,19 @@ double LineEnergy::ConnectivityPenalty(const VertexView& v) const {
   }
   if (dirs.empty()) return 0;
   if (dirs.size() == 1) return 1;
-  // δ: the largest cosine between two active edges leaving p. Close to 1,
-  // the two run side by side (a zigzag, or a ladder of parallel edges on
-  // one thick line); the penalty rises to 1 there.
-  double delta = -1;
+  // Each pair of active edges leaving p pays 1 − S_{a,b}(cos θ): close to
+  // 1 when the two run side by side. Summed over pairs, not only the
+  // sharpest: with the maximum alone, a vertex that already has one sharp
+  // pair takes any number of further near-parallel edges for free, and
+  // fans of long edges along one stroke win (docs/dpp.md). A vertex with
+  // two edges pays what the thesis' term gives.
+  double penalty = 0;
   for (size_t i = 0; i < dirs.size(); ++i) {
-    for (size_t j = i + 1; j < dirs.size(); ++j) delta = std::max(delta, dirs[i].dot(dirs[j]));
+    for (size_t j = i + 1; j < dirs.size(); ++j) {
+      penalty += 1 - Sigmoid(dirs[i].dot(dirs[j]), options_.angle_a, options_.angle_b);
+    }
   }
-  return 1 - Sigmoid(delta, options_.angle_a, options_.angle_b);
+  return penalty;
 }
 
 double LineEnergy::Edge(const EdgeView& e) const {
@@ -287,9 +348,23 @@ StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOpti
   DelaunayProcess process(problem);
   process.Restore(best);
   LineNetwork out;
+  if (options.model.drop_unsupported_edges) {
+    std::vector<std::pair<VertexHandle, VertexHandle>> drop;
+    const Delaunay& dt = process.triangulation();
+    for (auto it = dt.finite_edges_begin(); it != dt.finite_edges_end(); ++it) {
+      VertexHandle a = it->first->vertex(Delaunay::ccw(it->second));
+      VertexHandle b = it->first->vertex(Delaunay::cw(it->second));
+      if (!process.EdgeMark(a, b)) continue;
+      const Vec2 pa(a->point().x(), a->point().y()), pb(b->point().x(), b->point().y());
+      if (energy->DataTerm(pa, pb) > 0) drop.push_back({a, b});
+    }
+    for (const auto& [a, b] : drop) process.SetEdgeMark(a, b, 0);
+    out.num_dropped_edges = static_cast<int>(drop.size());
+  }
   out.lines = ChainActiveEdges(process);
+  if (options.model.extend_free_ends) energy->ExtendFreeEnds(&out.lines);
   out.num_points = process.num_points();
-  out.num_active_edges = static_cast<int>(best.edges.size());
+  out.num_active_edges = static_cast<int>(best.edges.size()) - out.num_dropped_edges;
   return out;
 }
 

@@ -17,10 +17,16 @@
 // stack into ladders along thick lines, 700 edges where 75 do; see
 // docs/dpp.md.)
 //
-// S_e, "the pixels covered by e", is the edge drawn as a band of ±band_px
-// around it: an edge along the centre of a thin dark line then covers both
-// of its flanks, where the gradient is, and scores better than one along a
-// flank, so that active edges follow centerlines.
+// S_e, "the pixels covered by e": an edge of a line network stands for a
+// stroke of some half-width s (up to band_px), and its gradient evidence is
+// on the stroke's two sides, at ±s along the normal, pointing away from the
+// centre (dark lines) or towards it (light ones). The summand of eq. 6.9 at
+// a pixel of e is exp(−µ|∇I·n_e|) of the weaker side, for the best s and
+// polarity. A centred edge then scores as an edge on a contour does in the
+// literal eq. 6.9, and an edge along one flank of a thick line scores
+// nothing, so that active edges follow centerlines (with the literal
+// summand, or its average over a band, flank edges win on lines wider than
+// ~3 px: docs/dpp.md).
 #ifndef PARSIMONY_MODELS_DPP_LINES_H_
 #define PARSIMONY_MODELS_DPP_LINES_H_
 
@@ -40,7 +46,7 @@ namespace parsimony::models::dpp {
 
 struct LineNetworkOptions {
   // α of eq. 6.8, in (0, 1): higher gives fewer, longer, smoother lines.
-  double alpha = 0.3;
+  double alpha = 0.25;
   // µ and γ of eq. 6.9: sensitivity to the gradient (> 0) and the offset
   // that makes well-aligned edges negative, in (0, 1).
   double mu = 8;
@@ -56,11 +62,21 @@ struct LineNetworkOptions {
   double angle_b = 0.9659258262890683;
   // Gaussian smoothing (px) of the image before its gradient; >= 0.
   double smoothing_px = 1.0;
-  // Half-width (px) of the band of pixels an edge covers; >= 0.
-  double band_px = 2.5;
+  // The widest line half-width (px) looked for (see "the pixels covered
+  // by e" above); >= 0.5.
+  double band_px = 3;
   // Gradients are divided by this percentile of their magnitudes, so that
   // µ means the same on faint and on contrasted images; in (0, 100].
   double gradient_percentile = 99.9;
+  // Leave out of the output the active edges whose own data term is
+  // positive (no gradient along them): the prior keeps them only to close
+  // free ends (β w_c costs α per end, a bad edge at most (1 − α)(1 − γ)),
+  // and they show as shortcuts across the background.
+  bool drop_unsupported_edges = true;
+  // Prolong each free end of the output along its last edge while the line
+  // goes on (at most b). Eq. 6.9 averages over an edge, so nothing in U
+  // pays for covering the last pixels of a line: ends stop short of it.
+  bool extend_free_ends = true;
   // The process: poisson (λ of eq. 6.5), relocation radius, point cap.
   ProcessOptions process;
 
@@ -84,14 +100,20 @@ class LineEnergy : public LocalEnergy {
   double DataTerm(const Vec2& a, const Vec2& b) const;
   double LengthPenalty(const Vec2& a, const Vec2& b) const;
   double ConnectivityPenalty(const VertexView& v) const;
-  // Normalized gradient magnitude per pixel (the birth density's shape).
+  // The summand of eq. 6.9 minus γ at p for an edge along `direction`
+  // (negative: a line runs there in that direction).
+  double Support(const Vec2& p, const Vec2& direction) const;
+  // See LineNetworkOptions::extend_free_ends.
+  void ExtendFreeEnds(std::vector<Polyline>* lines) const;
+  // How much a line runs through each pixel, in [0, 1] (1 − the best
+  // summand over directions): the birth density's shape.
   const cv::Mat& gradient_magnitude() const { return magnitude_; }
 
  private:
   static constexpr int kOrientations = 12;
   LineNetworkOptions options_;
   double length_b_px_ = 0;
-  cv::Mat magnitude_;  // CV_32F, |∇I| / its percentile
+  cv::Mat magnitude_;  // CV_32F, see gradient_magnitude()
   // Per edge direction kπ/12: the summand of eq. 6.9 averaged across the band.
   std::array<cv::Mat, kOrientations> summand_;
 };
@@ -110,7 +132,8 @@ struct LineRunOptions {
 struct LineNetwork {
   std::vector<Polyline> lines;  // active edges chained between junctions and ends
   int num_points = 0;
-  int num_active_edges = 0;
+  int num_active_edges = 0;   // in the output
+  int num_dropped_edges = 0;  // active in the sample, left out (drop_unsupported_edges)
 };
 
 // Extracts the line network of `image` (CV_8UC1 or CV_8UC3).
