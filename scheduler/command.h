@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/status.h"
+#include "engine/summary.h"
 #include "io/image.h"
 #include "scheduler/flags.h"
 #include "scheduler/progress.h"
@@ -63,6 +64,17 @@ struct CommandInfo {
 // All subcommands that run jobs, in the order `--help` lists them.
 const std::vector<CommandInfo>& JobCommands();
 const CommandInfo* FindJobCommand(const std::string& name);
+
+// The "run" block of a report: how a Monte Carlo run ended and what it did.
+inline nlohmann::json RunReport(const RunSummary& s) {
+  return {{"termination", TerminationName(s.termination)},
+          {"brief", s.BriefReport()},
+          {"initial_energy", s.initial_energy},
+          {"best_energy", s.best_energy},
+          {"proposals", s.proposals},
+          {"swap_acceptance", s.swap_acceptance},
+          {"seconds", s.wall_seconds}};
+}
 
 }  // namespace parsimony::scheduler
 

@@ -90,11 +90,7 @@ class DppCompressCommand final : public Command {
         {"points", out.points.size()},
         {"bytes", bytes.size()},
         {"bits_per_pixel", 8.0 * bytes.size() / pixels},
-        {"run", {{"termination", TerminationName(summary.termination)},
-                 {"brief", summary.BriefReport()},
-                 {"best_energy", summary.best_energy},
-                 {"proposals", summary.proposals},
-                 {"seconds", summary.wall_seconds}}}};
+        {"run", RunReport(summary)}};
   }
 
  private:

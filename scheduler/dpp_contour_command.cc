@@ -115,14 +115,7 @@ class DppContourCommand final : public Command {
         {"object_pixels", object_pixels},
         {"alpha", o.model.alpha},
         {"energy", result->energy},
-        {"run",
-         {{"termination", TerminationName(summary.termination)},
-          {"brief", summary.BriefReport()},
-          {"initial_energy", summary.initial_energy},
-          {"best_energy", summary.best_energy},
-          {"proposals", summary.proposals},
-          {"swap_acceptance", summary.swap_acceptance},
-          {"seconds", summary.wall_seconds}}}};
+        {"run", RunReport(summary)}};
   }
 
  private:

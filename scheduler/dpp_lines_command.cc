@@ -83,11 +83,7 @@ class DppLinesCommand final : public Command {
         {"points", network->num_points},
         {"length_px", length},
         {"alpha", o.model.alpha},
-        {"run", {{"termination", TerminationName(summary.termination)},
-                 {"brief", summary.BriefReport()},
-                 {"best_energy", summary.best_energy},
-                 {"proposals", summary.proposals},
-                 {"seconds", summary.wall_seconds}}}};
+        {"run", RunReport(summary)}};
   }
 
  private:

@@ -93,11 +93,7 @@ class DppSketchCommand final : public Command {
                     {"alpha", o.lines.model.alpha},
                     {"lambda", o.curves.lambda},
                     {"epsilon", o.curves.epsilon}}},
-        {"run", {{"termination", TerminationName(summary.termination)},
-                 {"brief", summary.BriefReport()},
-                 {"best_energy", summary.best_energy},
-                 {"proposals", summary.proposals},
-                 {"seconds", summary.wall_seconds}}}};
+        {"run", RunReport(summary)}};
   }
 
  private:

@@ -11,6 +11,8 @@
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 
+#include "models/dpp/process.h"
+
 namespace parsimony::models::dpp {
 namespace {
 
@@ -571,13 +573,7 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
                                         const TemperingCallback& callback,
                                         RunSummary* summary) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
-  if (image.empty() || image.depth() != CV_8U ||
-      (image.channels() != 1 && image.channels() != 3)) {
-    return InvalidArgument("dpp compression needs a non-empty 8-bit gray or color image");
-  }
-  if (image.cols < 2 || image.rows < 2) {
-    return InvalidArgument("dpp compression needs an image of at least 2x2 pixels");
-  }
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
   if (image.cols > 65535 || image.rows > 65535) {
     return InvalidArgument("dpp compression takes images up to 65535 pixels a side (the .dpp "
                            "format's limit): downscale or tile the image");

@@ -371,12 +371,7 @@ StatusOr<ContourResult> ExtractContour(const cv::Mat& image, const cv::Mat& scri
                                        const ContourRunOptions& options, ParallelExecutor& executor,
                                        const TemperingCallback& callback, RunSummary* summary) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
-  if (image.empty() || image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3)) {
-    return InvalidArgument("dpp contour needs a non-empty 8-bit gray or color image");
-  }
-  if (image.cols < 8 || image.rows < 8) {
-    return InvalidArgument("dpp contour needs an image of at least 8x8 pixels");
-  }
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp contour", 8));
   if (scribbles.type() != CV_8UC3) {
     return InvalidArgument("dpp contour needs the scribbles as an 8-bit color image");
   }

@@ -330,13 +330,7 @@ StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOpti
                                          const TemperingCallback& callback,
                                          RunSummary* summary) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
-  if (image.empty() || image.depth() != CV_8U ||
-      (image.channels() != 1 && image.channels() != 3)) {
-    return InvalidArgument("dpp lines needs a non-empty 8-bit gray or color image");
-  }
-  if (image.cols < 8 || image.rows < 8) {
-    return InvalidArgument("dpp lines needs an image of at least 8x8 pixels");
-  }
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp lines", 8));
   auto energy = std::make_shared<LineEnergy>(image, options.model);
   ProcessOptions po = options.model.process;
   po.edge_marks = true;

@@ -20,6 +20,18 @@ double SafeProbability(double p) { return std::clamp(p, 1e-3, 1 - 1e-3); }
 
 }  // namespace
 
+Status CheckModelImage(const cv::Mat& image, const std::string& command, int min_side) {
+  if (image.empty() || image.depth() != CV_8U ||
+      (image.channels() != 1 && image.channels() != 3)) {
+    return InvalidArgument(command + " needs a non-empty 8-bit gray or color image");
+  }
+  if (image.cols < min_side || image.rows < min_side) {
+    return InvalidArgument(command + " needs an image of at least " + std::to_string(min_side) +
+                           "x" + std::to_string(min_side) + " pixels");
+  }
+  return Status::Ok();
+}
+
 double Sigmoid(double x, double a, double b) { return 1.0 / (1.0 + std::exp(a * (2 * x / b - 1))); }
 
 Status ProcessOptions::Check() const {

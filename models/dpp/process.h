@@ -33,8 +33,11 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <unordered_set>
 #include <vector>
+
+#include <opencv2/core.hpp>
 
 #include "engine/chain.h"
 #include "engine/geometry.h"
@@ -251,6 +254,10 @@ struct AnnealOptions {
 DelaunayProcess::Snapshot Anneal(std::shared_ptr<const ProcessProblem> problem,
                                  const AnnealOptions& options, ParallelExecutor& executor,
                                  const TemperingCallback& callback, RunSummary* summary);
+
+// OK when `image` is what every DPP model reads: 8-bit, 1 or 3 channels,
+// at least min_side pixels a side; else a one-line error naming `command`.
+Status CheckModelImage(const cv::Mat& image, const std::string& command, int min_side);
 
 // The smooth step of eq. 6.10, S_{a,b}(x) = 1 / (1 + exp(a (2x/b − 1))):
 // close to 1 for x well below b/2, close to 0 well above.
