@@ -1,4 +1,5 @@
-// `parsimony dpp compress` / `dpp decompress` through the real binary: the
+// `parsimony dpp compress` / `dpp decompress` (and `dpp contour`, `dpp lines`,
+// `dpp sketch`, `batch dpp lines`) through the real binary: the
 // SVG output rendered back to pixels, and bad options and bad files, which
 // must give the documented exit code, one line on stderr and no output
 // (nor a temporary) left behind.
@@ -9,6 +10,7 @@
 #include <iterator>
 #include <set>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -17,6 +19,7 @@
 
 #include "tests/io/temp_dir.h"
 #include "tests/scheduler/run_parsimony.h"
+#include "tests/support/drawings.h"
 #include "tests/support/metrics.h"
 #include "tests/support/networks.h"
 
@@ -269,6 +272,186 @@ TEST(DppContourCliTest, BadScribblesFailWithOneLineThatSaysWhatToDo) {
     EXPECT_NE(o.err.find(c.expected), std::string::npos) << o.err;
     EXPECT_FALSE(fs::exists(dir.File("out.svg"))) << c.file;
   }
+}
+
+// `dpp lines` and `dpp sketch`: small generated images (a 200 x 160 tile
+// grid, a 192 x 192 clean drawing) and --proposals 40000, so that a run
+// takes about a second.
+std::string WriteTileGrid(const TempDir& dir, const std::string& name, uint64_t seed = 1) {
+  testing::TileGridOptions o;
+  o.width = 200;
+  o.height = 160;
+  o.tile_px = 56;
+  o.seed = seed;
+  const std::string path = dir.File(name);
+  fs::create_directories(fs::path(path).parent_path());
+  cv::imwrite(path, testing::GenerateTileGrid(o).image);
+  return path;
+}
+
+std::string WriteCleanDrawing(const TempDir& dir, const std::string& name) {
+  testing::DrawingOptions o;
+  o.width = 192;
+  o.height = 192;
+  o.num_curves = 4;
+  o.margin = 16;
+  o.seed = 3;
+  const std::string path = dir.File(name);
+  cv::imwrite(path, testing::GenerateDrawing(o).image);
+  return path;
+}
+
+constexpr const char* kQuick = " --proposals 40000 --quiet";
+
+TEST(DppLinesCliTest, TileGridGivesPolylinesInSvgAndReport) {
+  TempDir dir;
+  const std::string in = WriteTileGrid(dir, "tiles.png");
+  const Outcome o = RunParsimony("dpp lines " + in + " -o " + dir.File("out.svg") + " --report " +
+                                 dir.File("r.json") + kQuick);
+  ASSERT_EQ(o.code, 0) << o.err;
+  ASSERT_TRUE(fs::exists(dir.File("out.svg")));
+  const std::string svg = ReadText(dir.File("out.svg"));
+  EXPECT_NE(svg.find("viewBox=\"0 0 200 160\""), std::string::npos);
+  // All polylines go into one stroked path; at least one subpath in it.
+  EXPECT_EQ(Count(svg, "<path"), 1);
+  EXPECT_GE(Count(svg, " d=\"M"), 1) << svg;
+  const nlohmann::json report = nlohmann::json::parse(ReadText(dir.File("r.json")));
+  EXPECT_EQ(report["status"], "ok");
+  const int polylines = report["result"]["polylines"].get<int>();
+  EXPECT_GE(polylines, 1);
+  EXPECT_GE(report["result"]["active_edges"].get<int>(), polylines);
+  EXPECT_GT(report["result"]["length_px"].get<double>(), 0);
+  EXPECT_EQ(report["options"]["proposals"], 40000);
+  std::printf("dpp lines at 200 x 160: %d polylines, %.0f px, %.2f s\n", polylines,
+              report["result"]["length_px"].get<double>(), report["seconds"].get<double>());
+  // Without --quiet stdout is the brief line, which says the same.
+  const Outcome loud = RunParsimony("dpp lines " + in + " -o " + dir.File("loud.svg") +
+                                    " --proposals 40000");
+  ASSERT_EQ(loud.code, 0) << loud.err;
+  EXPECT_EQ(Lines(loud.out), 1) << loud.out;
+  EXPECT_NE(loud.out.find(std::to_string(polylines) + " polylines"), std::string::npos)
+      << loud.out;
+}
+
+TEST(DppLinesCliTest, BadOptionsAreUsageErrorsNamingTheOption) {
+  TempDir dir;
+  const std::string in = WriteTileGrid(dir, "tiles.png");
+  const struct {
+    std::string args, option;
+  } cases[] = {
+      {"--alpha 0", "--alpha"},
+      {"--alpha 1.5", "--alpha"},
+      {"--band 0.1", "--band"},
+      {"--proposals 10", "--proposals"},
+  };
+  for (const auto& c : cases) {
+    const Outcome o =
+        RunParsimony("dpp lines " + in + " -o " + dir.File("out.svg") + " " + c.args);
+    EXPECT_EQ(o.code, 2) << c.args;
+    EXPECT_EQ(Lines(o.err), 1) << c.args << ": " << o.err;
+    EXPECT_NE(o.err.find(c.option), std::string::npos) << c.args << ": " << o.err;
+    EXPECT_FALSE(fs::exists(dir.File("out.svg"))) << c.args;
+  }
+}
+
+std::string RunLines(const std::string& in, const std::string& out, const std::string& extra,
+                     const std::string& env) {
+  const Outcome o =
+      RunParsimony("dpp lines " + in + " -o " + out + " --chains 2" + kQuick + extra, env);
+  EXPECT_EQ(o.code, 0) << extra << " " << env << ": " << o.err;
+  return ReadText(out);
+}
+
+TEST(DppLinesCliTest, SameSeedSameSvgForOneAndTwoThreadsAndOtherSeedDiffers) {
+  TempDir dir;
+  const std::string in = WriteTileGrid(dir, "tiles.png");
+  // Default --threads (all cores): only OMP_NUM_THREADS differs.
+  const std::string one = RunLines(in, dir.File("t1.svg"), "", "OMP_NUM_THREADS=1");
+  const std::string two = RunLines(in, dir.File("t2.svg"), "", "OMP_NUM_THREADS=2");
+  ASSERT_FALSE(one.empty());
+  EXPECT_TRUE(one == two) << "dpp lines --chains 2: SVGs differ between OMP_NUM_THREADS=1 ("
+                          << one.size() << " bytes) and OMP_NUM_THREADS=2 (" << two.size()
+                          << " bytes)";
+  // --seed is a flag of every job command (not a top-level one).
+  const std::string other =
+      RunLines(in, dir.File("s2.svg"), " --seed 2", "OMP_NUM_THREADS=2");
+  ASSERT_FALSE(other.empty());
+  EXPECT_TRUE(other != two) << "dpp lines: --seed 2 gives the same SVG as --seed 1";
+}
+
+TEST(DppLinesCliTest, BatchRecordsTheCorruptFileAndWritesTheOthers) {
+  TempDir dir;
+  WriteTileGrid(dir, "in/a.png", 1);
+  WriteTileGrid(dir, "in/b.png", 2);
+  dir.Write("in/bad.png", "not a png");
+  const std::string out = dir.File("out");
+  const Outcome o = RunParsimony("batch dpp lines " + dir.File("in") + " -o " + out +
+                                 " --proposals 40000");
+  // A batch with a failed job finishes and exits 1 (scheduler/cli.cc).
+  EXPECT_EQ(o.code, 1) << o.err;
+  EXPECT_NE(o.err.find("bad.png"), std::string::npos) << o.err;
+  EXPECT_NE(o.out.find("3 input(s), 2 done now, 0 already done, 1 failed"), std::string::npos)
+      << o.out;
+  for (const char* stem : {"a", "b"}) {
+    const std::string svg = out + "/" + stem + ".svg";
+    ASSERT_TRUE(fs::exists(svg)) << svg;
+    EXPECT_GE(Count(ReadText(svg), " d=\"M"), 1) << svg;
+    const nlohmann::json report = nlohmann::json::parse(ReadText(out + "/" + stem + ".json"));
+    EXPECT_EQ(report["status"], "ok") << stem;
+    EXPECT_GE(report["result"]["polylines"].get<int>(), 1) << stem;
+  }
+  EXPECT_FALSE(fs::exists(out + "/bad.svg"));
+  // The failure is in the journal and in the job's own report.
+  std::ifstream journal(out + "/journal.jsonl");
+  std::string line;
+  std::vector<nlohmann::json> entries;
+  while (std::getline(journal, line)) entries.push_back(nlohmann::json::parse(line));
+  ASSERT_EQ(entries.size(), 3u);
+  int failed = 0;
+  for (const nlohmann::json& e : entries) {
+    const bool bad = fs::path(e["input"].get<std::string>()).filename() == "bad.png";
+    EXPECT_EQ(e["status"], bad ? "failed" : "ok") << e.dump();
+    if (bad) {
+      ++failed;
+      ASSERT_TRUE(e.contains("message")) << e.dump();
+      EXPECT_NE(e["message"].get<std::string>().find("bad.png"), std::string::npos) << e.dump();
+    }
+  }
+  EXPECT_EQ(failed, 1);
+  const nlohmann::json bad_report = nlohmann::json::parse(ReadText(out + "/bad.json"));
+  EXPECT_EQ(bad_report["status"], "failed");
+  for (const auto& f : fs::directory_iterator(out)) {
+    EXPECT_EQ(f.path().string().find(".tmp."), std::string::npos) << f.path();
+  }
+}
+
+TEST(DppSketchCliTest, CleanDrawingGivesCurvesInSvg) {
+  TempDir dir;
+  const std::string in = WriteCleanDrawing(dir, "drawing.png");
+  const Outcome o = RunParsimony("dpp sketch " + in + " -o " + dir.File("out.svg") +
+                                 " --report " + dir.File("r.json") + kQuick);
+  ASSERT_EQ(o.code, 0) << o.err;
+  ASSERT_TRUE(fs::exists(dir.File("out.svg")));
+  const std::string svg = ReadText(dir.File("out.svg"));
+  EXPECT_NE(svg.find("viewBox=\"0 0 192 192\""), std::string::npos);
+  const nlohmann::json report = nlohmann::json::parse(ReadText(dir.File("r.json")));
+  const int curves = report["result"]["curves"].get<int>();
+  EXPECT_GE(curves, 1);
+  // One path per cubic curve.
+  EXPECT_EQ(Count(svg, "<path id=\"curve-"), curves);
+  EXPECT_GE(Count(svg, " C"), 1) << svg;
+  std::printf("dpp sketch at 192 x 192: %d curves, %.2f s\n", curves,
+              report["seconds"].get<double>());
+}
+
+TEST(DppSketchCliTest, LambdaOneIsAUsageError) {
+  TempDir dir;
+  const std::string in = WriteCleanDrawing(dir, "drawing.png");
+  const Outcome o = RunParsimony("dpp sketch " + in + " -o " + dir.File("out.svg") + " --lambda 1");
+  EXPECT_EQ(o.code, 2);
+  EXPECT_EQ(Lines(o.err), 1) << o.err;
+  EXPECT_NE(o.err.find("--lambda"), std::string::npos) << o.err;
+  EXPECT_FALSE(fs::exists(dir.File("out.svg")));
 }
 
 }  // namespace

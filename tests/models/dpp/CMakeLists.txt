@@ -5,3 +5,4 @@ parsimony_add_test(NAME compression_memory_test SOURCE compression_memory_test.c
 parsimony_add_test(NAME lines_test SOURCE lines_test.cc LABEL quality LIBS parsimony::models TIMEOUT 600)
 parsimony_add_test(NAME contour_test SOURCE contour_test.cc LABEL quality LIBS parsimony::models)
 parsimony_add_test(NAME curves_test SOURCE curves_test.cc LABEL quality LIBS parsimony::models)
+parsimony_add_test(NAME process_memory_test SOURCE process_memory_test.cc LABEL integration LIBS parsimony::models)
