@@ -449,8 +449,12 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   do {
     ring.insert(c);
   } while (++c != done);
-  // The safety domain: the move is kept only if no edge flips, i.e. the
-  // vertex keeps the same neighbours (then no other face changes).
+  // The safety domain, loosely: the move is kept if the vertex keeps the
+  // same neighbours. An edge between two of them may still flip; that is
+  // harmless here (a point's move is symmetric whatever the triangulation
+  // does, and the patch's faces, summed before and after, include both
+  // faces of such an edge), unlike in DelaunayProcess, whose edge marks
+  // would need drawing for the new edge.
   std::vector<VertexHandle> patch = Star(v);
   const double before = PatchError(patch, false);
   Delaunay::Locate_type lt;

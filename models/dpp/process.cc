@@ -541,9 +541,17 @@ Proposal DelaunayProcess::ProposeRelocation(Rng& rng) {
     p.feasible = false;
     return p;
   }
-  std::vector<VertexHandle> ring = Ring(v);
-  std::sort(ring.begin(), ring.end());
-  std::vector<VertexHandle> star = ring;
+  // The safety domain: the move is kept only if the faces around v stay
+  // the same triangles (same vertex-id triples). The same neighbours are
+  // not enough: an edge between two of them can flip.
+  auto face_keys = [&]() {
+    std::vector<FaceKey> keys;
+    for (FaceHandle f : IncidentFaces(v)) keys.push_back(KeyOf(f));
+    std::sort(keys.begin(), keys.end());
+    return keys;
+  };
+  const std::vector<FaceKey> faces_before = face_keys();
+  std::vector<VertexHandle> star = Ring(v);
   star.push_back(v);
   const double before = PatchOf(IncidentFaces(v), star).energy;
   Delaunay::Locate_type lt;
@@ -554,9 +562,7 @@ Proposal DelaunayProcess::ProposeRelocation(Rng& rng) {
     return p;
   }
   CHECK(dt_.move_if_no_collision(v, to) == v);
-  std::vector<VertexHandle> moved_ring = Ring(v);
-  std::sort(moved_ring.begin(), moved_ring.end());
-  if (moved_ring != ring) {
+  if (face_keys() != faces_before) {
     // Outside the safety domain: moving back restores the same (unique)
     // triangulation, and the marks, keyed by ids, never moved.
     dt_.move_if_no_collision(v, from);

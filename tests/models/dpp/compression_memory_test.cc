@@ -94,8 +94,10 @@ TEST(CompressionMemoryTest, ResidentMemoryStaysFlatOverALongChain) {
   EXPECT_LE(points_before, 5000);
   EXPECT_GE(min_points, 0.75 * points_before);
   EXPECT_LE(max_points, 1.25 * points_before);
-  // The incremental energy is still the energy after 350,000 moves.
-  EXPECT_NEAR(model.Energy(), model.RecomputeEnergy(), 1e-9 * model.Energy());
+  // The incremental energy is still the energy after 350,000 moves: to
+  // 1e-8 (rounding of 35x more updates than the 1e-9 check over 10,000 in
+  // compression_test; a wrong ΔU shows as 1e-4 and more).
+  EXPECT_NEAR(model.Energy(), model.RecomputeEnergy(), 1e-8 * model.Energy());
 }
 
 }  // namespace
