@@ -2,6 +2,8 @@
 // point process (models/dpp/lines.h, thesis 6.3.1) as SVG polylines.
 #include "scheduler/dpp_lines_command.h"
 
+#include <cstdio>
+
 #include "io/image.h"
 #include "io/svg.h"
 #include "models/dpp/lines.h"
@@ -54,6 +56,13 @@ class DppLinesCommand final : public Command {
     StatusOr<dpp::LineNetwork> network =
         dpp::ExtractLineNetwork(image->pixels, o, executor, callback, &summary);
     if (!network.ok()) return network.status();
+    if (network->lines.empty()) {
+      std::fprintf(stderr,
+                   "parsimony: warning: %s: no line found; try a lower --alpha, more --proposals, "
+                   "or the image downscaled (lines shorter than ~2.5 %% of the diagonal are "
+                   "ignored)\n",
+                   ctx.input.c_str());
+    }
     double length = 0;
     for (const Polyline& l : network->lines) {
       for (size_t i = 0; i + 1 < l.points.size(); ++i) length += (l.points[i + 1] - l.points[i]).norm();

@@ -3,6 +3,8 @@
 // (models/dpp/curves.h, thesis 6.3.2).
 #include "scheduler/dpp_sketch_command.h"
 
+#include <cstdio>
+
 #include "io/image.h"
 #include "io/svg.h"
 #include "models/dpp/curves.h"
@@ -62,6 +64,12 @@ class DppSketchCommand final : public Command {
     StatusOr<dpp::DppSketch> result =
         dpp::VectorizeByDpp(image->pixels, o, executor, callback, &summary);
     if (!result.ok()) return result.status();
+    if (result->network.curves.empty()) {
+      std::fprintf(stderr,
+                   "parsimony: warning: %s: no stroke found; try a lower --alpha or more "
+                   "--proposals\n",
+                   ctx.input.c_str());
+    }
     if (!ctx.output.empty()) {
       io::SvgDocument doc;
       doc.width_px = image->pixels.cols;
