@@ -66,6 +66,7 @@ class DppLinesCommand final : public Command {
     double length = 0;
     for (const Polyline& l : network->lines) {
       for (size_t i = 0; i + 1 < l.points.size(); ++i) length += (l.points[i + 1] - l.points[i]).norm();
+      if (l.closed && l.points.size() > 2) length += (l.points.front() - l.points.back()).norm();
     }
     if (!ctx.output.empty()) {
       io::SvgDocument doc;

@@ -79,7 +79,9 @@ struct DppSketchOptions {
 struct DppSketch {
   CurveNetwork network;
   LineNetwork lines;
-  double energy = 0;  // U of eq. 6.11
+  // U of eq. 6.11, with the line term of the sampled network (before the
+  // output's unsupported edges are left out and its free ends prolonged).
+  double energy = 0;
 };
 
 // Vectorizes a line drawing (CV_8UC1 or CV_8UC3, dark strokes on light).

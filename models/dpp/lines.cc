@@ -185,7 +185,12 @@ void LineEnergy::ExtendFreeEnds(std::vector<Polyline>* lines) const {
   // Free ends: polyline ends that no other polyline end shares.
   std::map<std::pair<double, double>, int> count;
   for (const Polyline& l : *lines) {
-    if (l.closed || l.points.size() < 2) continue;
+    if (l.closed) {
+      // A loop from a junction back to it: its vertices are no free ends.
+      for (const Vec2& p : l.points) count[{p.x(), p.y()}] += 2;
+      continue;
+    }
+    if (l.points.size() < 2) continue;
     ++count[{l.points.front().x(), l.points.front().y()}];
     ++count[{l.points.back().x(), l.points.back().y()}];
   }
@@ -352,7 +357,7 @@ StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOpti
       const Vec2 pa(a->point().x(), a->point().y()), pb(b->point().x(), b->point().y());
       if (energy->DataTerm(pa, pb) > 0) drop.push_back({a, b});
     }
-    for (const auto& [a, b] : drop) process.SetEdgeMark(a, b, 0);
+    process.SetEdgeMarks(drop, 0);
     out.num_dropped_edges = static_cast<int>(drop.size());
   }
   out.lines = ChainActiveEdges(process);

@@ -94,11 +94,18 @@ int DelaunayProcess::FaceMark(FaceHandle f) const {
 }
 
 void DelaunayProcess::SetEdgeMark(VertexHandle u, VertexHandle v, int mark) {
-  const uint64_t k = EdgeKey(u->info().id, v->info().id);
-  if (mark) {
-    edge_marks_.insert(k);
-  } else {
-    edge_marks_.erase(k);
+  SetEdgeMarks({{u, v}}, mark);
+}
+
+void DelaunayProcess::SetEdgeMarks(
+    const std::vector<std::pair<VertexHandle, VertexHandle>>& edges, int mark) {
+  for (const auto& [u, v] : edges) {
+    const uint64_t k = EdgeKey(u->info().id, v->info().id);
+    if (mark) {
+      edge_marks_.insert(k);
+    } else {
+      edge_marks_.erase(k);
+    }
   }
   energy_ = RecomputeEnergy();
 }
@@ -129,12 +136,19 @@ VertexView DelaunayProcess::ViewOf(VertexHandle v) const {
   VertexView view;
   view.position = ToVec(v->point());
   view.corner = v->info().index < 0;
+  // Neighbours in id order (CGAL's circulator starts wherever its history
+  // left it): a term summed over them rounds the same way every time.
+  std::vector<std::pair<uint32_t, VertexHandle>> ring;
   auto c = dt_.incident_vertices(v), done = c;
   do {
-    if (dt_.is_infinite(c)) continue;
-    view.neighbours.push_back(ToVec(c->point()));
-    view.edge_marks.push_back(EdgeMark(v, c));
+    if (!dt_.is_infinite(c)) ring.push_back({c->info().id, c});
   } while (++c != done);
+  std::sort(ring.begin(), ring.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  for (const auto& [id, n] : ring) {
+    view.neighbours.push_back(ToVec(n->point()));
+    view.edge_marks.push_back(EdgeMark(v, n));
+  }
   return view;
 }
 
@@ -182,12 +196,17 @@ DelaunayProcess::Patch DelaunayProcess::PatchOf(const std::vector<FaceHandle>& f
                 p.edges.end());
   for (const auto& [key, f] : p.faces) p.energy += u.Face(ViewOf(f));
   for (const auto& [key, fi] : p.edges) p.energy += u.Edge(ViewOf(fi.first, fi.second));
-  std::vector<VertexHandle> vs = vertices;
-  std::sort(vs.begin(), vs.end());
-  vs.erase(std::unique(vs.begin(), vs.end()), vs.end());
-  for (VertexHandle v : vs) {
-    if (!dt_.is_infinite(v)) p.energy += u.Vertex(ViewOf(v));
+  // In id order: the sum's rounding must not depend on memory addresses.
+  std::vector<std::pair<uint32_t, VertexHandle>> vs;
+  for (VertexHandle v : vertices) {
+    if (!dt_.is_infinite(v)) vs.push_back({v->info().id, v});
   }
+  std::sort(vs.begin(), vs.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  vs.erase(std::unique(vs.begin(), vs.end(),
+                       [](const auto& x, const auto& y) { return x.first == y.first; }),
+           vs.end());
+  for (const auto& [id, v] : vs) p.energy += u.Vertex(ViewOf(v));
   return p;
 }
 
@@ -222,39 +241,38 @@ std::vector<std::pair<FaceHandle, int>> DelaunayProcess::InteriorEdges(
   return out;
 }
 
+std::vector<DelaunayProcess::FaceKey> DelaunayProcess::FaceKeysAround(
+    const std::vector<VertexHandle>& vertices) const {
+  std::vector<FaceKey> keys;
+  for (VertexHandle u : vertices) {
+    for (FaceHandle f : IncidentFaces(u)) keys.push_back(KeyOf(f));
+  }
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  return keys;
+}
+
 std::vector<FaceHandle> DelaunayProcess::HoleFaces(const std::vector<VertexHandle>& ring,
-                                                   const Vec2& /*removed*/) const {
-  // (CGAL's remove_and_give_new_faces is not public.) The faces that
-  // re-triangulate the hole have their three vertices on the ring and lie
-  // inside the ring polygon; a face outside it with three ring vertices
-  // fails the second test (its centroid is outside).
-  std::vector<VertexHandle> sorted = ring;
-  std::sort(sorted.begin(), sorted.end());
-  auto on_ring = [&](VertexHandle u) { return std::binary_search(sorted.begin(), sorted.end(), u); };
-  auto inside = [&](const Vec2& q) {
-    bool in = false;
-    for (size_t i = 0, j = ring.size() - 1; i < ring.size(); j = i++) {
-      const Vec2 a = ToVec(ring[i]->point()), b = ToVec(ring[j]->point());
-      if ((a.y() > q.y()) != (b.y() > q.y()) &&
-          q.x() < (b.x() - a.x()) * (q.y() - a.y()) / (b.y() - a.y()) + a.x()) {
-        in = !in;
-      }
-    }
-    return in;
-  };
-  std::vector<FaceHandle> hole;
+                                                   const std::vector<FaceKey>& before) const {
+  // (CGAL's remove_and_give_new_faces is not public.) The faces that fill
+  // the hole are the faces around the ring that did not exist before: no
+  // two triangles share their three vertices, and the old star's faces all
+  // held the removed vertex. Exact, with no geometric test.
+  std::vector<std::pair<FaceKey, FaceHandle>> hole;
   for (VertexHandle u : ring) {
     for (FaceHandle f : IncidentFaces(u)) {
-      if (!on_ring(f->vertex(0)) || !on_ring(f->vertex(1)) || !on_ring(f->vertex(2))) continue;
-      const Vec2 c = (ToVec(f->vertex(0)->point()) + ToVec(f->vertex(1)->point()) +
-                      ToVec(f->vertex(2)->point())) / 3;
-      if (inside(c)) hole.push_back(f);
+      const FaceKey k = KeyOf(f);
+      if (!std::binary_search(before.begin(), before.end(), k)) hole.push_back({k, f});
     }
   }
-  std::sort(hole.begin(), hole.end());
-  hole.erase(std::unique(hole.begin(), hole.end()), hole.end());
-  CHECK_EQ(hole.size() + 2, ring.size()) << "the hole of a removed vertex was not re-triangulated";
-  return hole;
+  std::sort(hole.begin(), hole.end(),
+            [](const auto& x, const auto& y) { return x.first < y.first; });
+  hole.erase(std::unique(hole.begin(), hole.end(),
+                         [](const auto& x, const auto& y) { return x.first == y.first; }),
+             hole.end());
+  std::vector<FaceHandle> faces;
+  for (const auto& [k, f] : hole) faces.push_back(f);
+  return faces;
 }
 
 namespace {
@@ -508,8 +526,9 @@ Proposal DelaunayProcess::ProposeDeath(Rng& rng) {
   points_[index] = points_.back();
   points_[index]->info().index = index;
   points_.pop_back();
+  const std::vector<FaceKey> faces_before = FaceKeysAround(ring);
   dt_.remove(v);
-  const std::vector<FaceHandle> hole = HoleFaces(ring, at);
+  const std::vector<FaceHandle> hole = HoleFaces(ring, faces_before);
   log_ratio -= DrawMarks(InteriorEdges(hole), hole, rng);
   const double after = PatchOf(hole, ring).energy;
   energy_ += after - before;

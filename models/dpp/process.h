@@ -57,7 +57,7 @@ struct EdgeView {
 };
 
 // What a model sees of one vertex: its position and its incident edges
-// (other end and mark), in counter-clockwise order.
+// (other end and mark), in the order of the other ends' ids.
 struct VertexView {
   Vec2 position;
   bool corner = false;
@@ -148,6 +148,7 @@ class DelaunayProcess {
   int EdgeMark(VertexHandle u, VertexHandle v) const;
   int FaceMark(FaceHandle f) const;  // 0 for infinite faces
   void SetEdgeMark(VertexHandle u, VertexHandle v, int mark);  // outside a move
+  void SetEdgeMarks(const std::vector<std::pair<VertexHandle, VertexHandle>>& edges, int mark);
   void SetFaceMark(FaceHandle f, int mark);
 
   static uint64_t EdgeKey(uint32_t a, uint32_t b) {
@@ -209,10 +210,12 @@ class DelaunayProcess {
   // the drawn marks. Call after the change.
   double DrawMarks(const std::vector<std::pair<FaceHandle, int>>& edges,
                    const std::vector<FaceHandle>& faces, Rng& rng);
-  // After removing the vertex at `removed` whose ring (counter-clockwise)
-  // was `ring`: the faces that fill its hole.
+  // Sorted keys of the faces around `vertices`.
+  std::vector<FaceKey> FaceKeysAround(const std::vector<VertexHandle>& vertices) const;
+  // After removing a vertex whose ring was `ring`, given the keys of the
+  // faces around the ring before: the faces that fill its hole, in key order.
   std::vector<FaceHandle> HoleFaces(const std::vector<VertexHandle>& ring,
-                                    const Vec2& removed) const;
+                                    const std::vector<FaceKey>& before) const;
   // Edges of `faces` shared by two of them, each once.
   std::vector<std::pair<FaceHandle, int>> InteriorEdges(const std::vector<FaceHandle>& faces) const;
   VertexHandle Insert(const Vec2& p, uint32_t id);
