@@ -59,7 +59,7 @@ TEST_P(VesselTreeTest, PrecisionAndFMeasureAtTwoPixels) {
   v.seed = GetParam();
   // Four levels (16 tips): the last branches are 40-70 px, above the
   // model's minimal edge length (b = 5 % of the diagonal, 40 px). A fifth
-  // level adds 30 px tips the prior is built to ignore (F 0.73-0.82 there,
+  // level adds 30 px tips the prior is built to ignore (F 0.67-0.78 there,
   // docs/dpp.md).
   v.depth = 4;
   const auto truth = parsimony::testing::GenerateVesselTree(v);
