@@ -420,6 +420,25 @@ std::string SvgDocument::ToString(const SvgOptions& options) const {
   return out;
 }
 
+SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
+                          const std::string& id_prefix, double stroke_width) {
+  SvgDocument doc;
+  doc.width_px = width;
+  doc.height_px = height;
+  for (size_t i = 0; i < curves.size(); ++i) {
+    SvgPath path;
+    path.id = id_prefix + std::to_string(i);
+    path.curves.push_back(BezierPath{{curves[i]}, false});
+    SvgStroke stroke;
+    stroke.width_px = stroke_width;
+    stroke.cap = SvgLineCap::kRound;
+    stroke.join = SvgLineJoin::kRound;
+    path.stroke = stroke;
+    doc.elements.push_back(path);
+  }
+  return doc;
+}
+
 Status WriteSvg(const std::string& path, const SvgDocument& document,
                 const SvgOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());

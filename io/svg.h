@@ -129,6 +129,12 @@ struct SvgDocument {
   std::string ToString(const SvgOptions& options = SvgOptions()) const;
 };
 
+// A document of `curves`, each its own path with id `id_prefix` + index,
+// stroked in black, `stroke_width` px wide, with round caps and joins: how
+// the line-drawing commands draw their result.
+SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
+                          const std::string& id_prefix, double stroke_width);
+
 // Checks `options` and `document`, then writes ToString() with
 // WriteFileAtomically (its errors apply).
 Status WriteSvg(const std::string& path, const SvgDocument& document,

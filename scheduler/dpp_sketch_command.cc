@@ -71,21 +71,9 @@ class DppSketchCommand final : public Command {
                    ctx.input.c_str());
     }
     if (!ctx.output.empty()) {
-      io::SvgDocument doc;
-      doc.width_px = image->pixels.cols;
-      doc.height_px = image->pixels.rows;
-      for (size_t i = 0; i < result->network.curves.size(); ++i) {
-        io::SvgPath path;
-        path.id = "curve-" + std::to_string(i);
-        path.curves.push_back(BezierPath{{result->network.curves[i]}, false});
-        io::SvgStroke stroke;
-        stroke.width_px = stroke_width_;
-        stroke.cap = io::SvgLineCap::kRound;
-        stroke.join = io::SvgLineJoin::kRound;
-        path.stroke = stroke;
-        doc.elements.push_back(path);
-      }
-      PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(ctx.output, doc));
+      PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(
+          ctx.output, io::StrokedCurves(image->pixels.cols, image->pixels.rows,
+                                        result->network.curves, "curve-", stroke_width_)));
     }
     const size_t n = result->network.curves.size();
     return nlohmann::json{

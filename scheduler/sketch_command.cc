@@ -17,25 +17,6 @@ namespace {
 
 namespace sk = models::sketch;
 
-io::SvgDocument CurvesToSvg(int width, int height, const std::vector<Bezier>& curves,
-                            const std::string& id_prefix, double stroke_width) {
-  io::SvgDocument doc;
-  doc.width_px = width;
-  doc.height_px = height;
-  for (size_t i = 0; i < curves.size(); ++i) {
-    io::SvgPath path;
-    path.id = id_prefix + std::to_string(i);
-    path.curves.push_back(BezierPath{{curves[i]}, false});
-    io::SvgStroke stroke;
-    stroke.width_px = stroke_width;
-    stroke.cap = io::SvgLineCap::kRound;
-    stroke.join = io::SvgLineJoin::kRound;
-    path.stroke = stroke;
-    doc.elements.push_back(path);
-  }
-  return doc;
-}
-
 class SketchCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
@@ -120,8 +101,9 @@ class SketchCommand final : public Command {
     const double width = stroke_width_ > 0 ? stroke_width_ : result->median_thickness_px;
     if (!dump_initial_.empty()) {
       PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(
-          dump_initial_, CurvesToSvg(result->width, result->height, result->initial_segments,
-                                     "seg-", std::max(1.0, width / 2))));
+          dump_initial_, io::StrokedCurves(result->width, result->height,
+                                           result->initial_segments, "seg-",
+                                           std::max(1.0, width / 2))));
     }
     std::vector<Bezier> curves;
     std::map<int, int> degrees;
@@ -133,7 +115,7 @@ class SketchCommand final : public Command {
     }
     if (!ctx.output.empty()) {
       PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(
-          ctx.output, CurvesToSvg(result->width, result->height, curves, "curve-", width)));
+          ctx.output, io::StrokedCurves(result->width, result->height, curves, "curve-", width)));
     }
     nlohmann::json degree_counts = nlohmann::json::object();
     for (const auto& [d, n] : degrees) degree_counts[std::to_string(d)] = n;
