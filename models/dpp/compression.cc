@@ -584,21 +584,14 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   }
   auto problem = std::make_shared<CompressionProblem>(image, options.model);
   std::vector<CompressionModel> replicas(options.num_chains, CompressionModel(problem));
-  TemperingOptions pt;
-  pt.num_replicas = options.num_chains;
-  pt.min_temperature = options.initial_temperature;
-  pt.max_temperature = options.initial_temperature * (options.num_chains > 1 ? 2.0 : 1.0);
-  pt.adapt_ladder = options.num_chains > 1;
-  pt.target_swap_acceptance = 0.5;
-  const int64_t per_replica = std::max<int64_t>(1, options.proposals / options.num_chains);
-  pt.cooling.rate = GeometricRateForSteps(options.initial_temperature,
-                                          options.final_temperature, per_replica);
-  pt.cooling.final_temperature = options.final_temperature * 0.999;  // the budget ends it
-  pt.stop.max_proposals = options.proposals;
-  pt.proposals_per_round = 1000;
-  pt.seed = options.seed;
-  pt.image_id = options.image_id;
-  auto run = RunTempering(replicas, pt, executor, callback);
+  AnnealOptions anneal;
+  anneal.proposals = options.proposals;
+  anneal.initial_temperature = options.initial_temperature;
+  anneal.final_temperature = options.final_temperature;
+  anneal.num_chains = options.num_chains;
+  anneal.seed = options.seed;
+  anneal.image_id = options.image_id;
+  auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor, callback);
   if (summary) *summary = run.summary;
   CompressedImage out;
   out.width = image.cols;

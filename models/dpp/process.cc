@@ -437,6 +437,12 @@ double DelaunayProcess::BirthLogDensity(const Vec2& p) const {
   return std::log(problem_->birth_density[static_cast<size_t>(py) * w + px]);
 }
 
+double DelaunayProcess::BirthLogRatio(int points_after, const Vec2& at) const {
+  const double area = double(problem_->width) * problem_->height;
+  return std::log(problem_->options.poisson) - std::log(double(points_after)) - std::log(area) -
+         BirthLogDensity(at);
+}
+
 Proposal DelaunayProcess::Propose(Rng& rng) {
   const int kernel = static_cast<int>(rng.UniformInt(uint64_t{3}));
   if (kernel == 0) return rng.Uniform() < 0.5 ? ProposeBirth(rng) : ProposeDeath(rng);
@@ -491,9 +497,7 @@ Proposal DelaunayProcess::ProposeBirth(Rng& rng) {
   const double after = PatchOf(star, zone).energy;
   energy_ += after - before;
   p.delta_energy = after - before;
-  const double area = double(w) * problem_->height;
-  p.log_proposal_ratio = log_ratio + std::log(problem_->options.poisson) - std::log(double(n + 1)) -
-                         std::log(area) - BirthLogDensity(at);
+  p.log_proposal_ratio = log_ratio + BirthLogRatio(n + 1, at);
   undo_.move = kBirth;
   undo_.vertex = v;
   return p;
@@ -533,9 +537,7 @@ Proposal DelaunayProcess::ProposeDeath(Rng& rng) {
   const double after = PatchOf(hole, ring).energy;
   energy_ += after - before;
   p.delta_energy = after - before;
-  const double area = double(problem_->width) * problem_->height;
-  p.log_proposal_ratio = log_ratio - std::log(problem_->options.poisson) + std::log(double(n)) +
-                         std::log(area) + BirthLogDensity(at);
+  p.log_proposal_ratio = log_ratio - BirthLogRatio(n, at);
   undo_.move = kDeath;
   return p;
 }
@@ -702,14 +704,11 @@ Status AnnealOptions::Check() const {
   return InvalidArgument(err.str());
 }
 
-DelaunayProcess::Snapshot Anneal(std::shared_ptr<const ProcessProblem> problem,
-                                 const AnnealOptions& options, ParallelExecutor& executor,
-                                 const TemperingCallback& callback, RunSummary* summary) {
-  std::vector<DelaunayProcess> replicas(options.num_chains, DelaunayProcess(problem));
+TemperingOptions AnnealTempering(const AnnealOptions& options, double hottest_ratio) {
   TemperingOptions pt;
   pt.num_replicas = options.num_chains;
   pt.min_temperature = options.initial_temperature;
-  pt.max_temperature = options.initial_temperature * (options.num_chains > 1 ? 4.0 : 1.0);
+  pt.max_temperature = options.initial_temperature * (options.num_chains > 1 ? hottest_ratio : 1.0);
   pt.adapt_ladder = options.num_chains > 1;
   pt.target_swap_acceptance = 0.5;
   const int64_t per_replica = std::max<int64_t>(1, options.proposals / options.num_chains);
@@ -720,7 +719,14 @@ DelaunayProcess::Snapshot Anneal(std::shared_ptr<const ProcessProblem> problem,
   pt.proposals_per_round = 1000;
   pt.seed = options.seed;
   pt.image_id = options.image_id;
-  auto run = RunTempering(replicas, pt, executor, callback);
+  return pt;
+}
+
+DelaunayProcess::Snapshot Anneal(std::shared_ptr<const ProcessProblem> problem,
+                                 const AnnealOptions& options, ParallelExecutor& executor,
+                                 const TemperingCallback& callback, RunSummary* summary) {
+  std::vector<DelaunayProcess> replicas(options.num_chains, DelaunayProcess(problem));
+  auto run = RunTempering(replicas, AnnealTempering(options, 4.0), executor, callback);
   if (summary) *summary = run.summary;
   return run.best_state;
 }

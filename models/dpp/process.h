@@ -224,6 +224,10 @@ class DelaunayProcess {
   std::vector<VertexHandle> Ring(VertexHandle v) const;
   std::vector<VertexHandle> Star(VertexHandle v) const;
   double BirthLogDensity(const Vec2& p) const;  // log of density per px²
+  // The Poisson and position part of a birth's Green ratio (eq. 6.5 with the
+  // birth density b): log λ − log(points after the birth) − log |K| − log b(at).
+  // A death is its reverse: minus the same, with the count before it.
+  double BirthLogRatio(int points_after, const Vec2& at) const;
 
   std::shared_ptr<const ProcessProblem> problem_;
   Delaunay dt_;
@@ -252,6 +256,11 @@ struct AnnealOptions {
 
   Status Check() const;
 };
+
+// The tempering of every DPP annealing: geometric cooling from the initial
+// to the final temperature over the budget; with several chains a ladder
+// up to hottest_ratio × the coldest, adapted toward 0.5 swap acceptance.
+TemperingOptions AnnealTempering(const AnnealOptions& options, double hottest_ratio);
 
 // Runs the process from the empty configuration; returns the best state.
 DelaunayProcess::Snapshot Anneal(std::shared_ptr<const ProcessProblem> problem,
