@@ -83,8 +83,9 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
   // Sobel / 8: the derivative per pixel.
   cv::Sobel(gray, gx, CV_32F, 1, 0, 3, 1.0 / 8);
   cv::Sobel(gray, gy, CV_32F, 0, 1, 3, 1.0 / 8);
-  cv::magnitude(gx, gy, magnitude_);
-  std::vector<float> values(magnitude_.begin<float>(), magnitude_.end<float>());
+  cv::Mat magnitude;
+  cv::magnitude(gx, gy, magnitude);
+  std::vector<float> values(magnitude.begin<float>(), magnitude.end<float>());
   const size_t k = std::min(values.size() - 1,
                             static_cast<size_t>(options.gradient_percentile / 100 * values.size()));
   std::nth_element(values.begin(), values.begin() + k, values.end());
@@ -92,7 +93,6 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
   const double scale = values[k] > 1e-4 ? 1.0 / values[k] : 1.0;
   gx *= scale;
   gy *= scale;
-  magnitude_ *= scale;
   // The summand of eq. 6.9 depends on the edge's direction, so it cannot be
   // summed once per pixel; it can per direction: kOrientations maps, and an
   // edge reads one along its length, one sample per pixel (the hot loop of
@@ -148,7 +148,7 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
   // Births where some direction sees a line: 1 − the best summand.
   cv::Mat lowest = summand_[0].clone();
   for (int o = 1; o < kOrientations; ++o) cv::min(lowest, summand_[o], lowest);
-  magnitude_ = 1 - lowest;
+  line_strength_ = 1 - lowest;
 }
 
 double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
@@ -161,10 +161,7 @@ double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
   const Vec2 d = b - a;
   const double length = d.norm();
   if (length < 1e-9) return 1 - options_.gamma;
-  double theta = std::atan2(d.y(), d.x());
-  if (theta < 0) theta += M_PI;
-  const int o = static_cast<int>(std::lround(theta / (M_PI / kOrientations))) % kOrientations;
-  const cv::Mat& m = summand_[o];
+  const cv::Mat& m = summand_[Orientation(d)];
   const int steps = std::max(1, static_cast<int>(std::ceil(length)));
   double sum = 0;
   for (int s = 0; s < steps; ++s) {
@@ -174,11 +171,14 @@ double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
   return sum / steps - options_.gamma;
 }
 
-double LineEnergy::Support(const Vec2& p, const Vec2& direction) const {
+int LineEnergy::Orientation(const Vec2& direction) {
   double theta = std::atan2(direction.y(), direction.x());
   if (theta < 0) theta += M_PI;
-  const int o = static_cast<int>(std::lround(theta / (M_PI / kOrientations))) % kOrientations;
-  return Bilinear(summand_[o], p.x(), p.y()) - options_.gamma;
+  return static_cast<int>(std::lround(theta / (M_PI / kOrientations))) % kOrientations;
+}
+
+double LineEnergy::Support(const Vec2& p, const Vec2& direction) const {
+  return Bilinear(summand_[Orientation(direction)], p.x(), p.y()) - options_.gamma;
 }
 
 void LineEnergy::ExtendFreeEnds(std::vector<Polyline>* lines) const {
@@ -194,7 +194,7 @@ void LineEnergy::ExtendFreeEnds(std::vector<Polyline>* lines) const {
     ++count[{l.points.front().x(), l.points.front().y()}];
     ++count[{l.points.back().x(), l.points.back().y()}];
   }
-  const int width = magnitude_.cols, height = magnitude_.rows;
+  const int width = line_strength_.cols, height = line_strength_.rows;
   auto extend = [&](const Vec2& inner, Vec2* end) {
     const Vec2 d = *end - inner;
     if (d.norm() < 1e-9) return;
@@ -341,7 +341,7 @@ StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOpti
   po.edge_marks = true;
   po.face_marks = false;
   auto problem = std::make_shared<ProcessProblem>(
-      image.cols, image.rows, BirthWeights(energy->gradient_magnitude()), energy, po);
+      image.cols, image.rows, BirthWeights(energy->line_strength()), energy, po);
   const DelaunayProcess::Snapshot best =
       Anneal(problem, options.anneal, executor, callback, summary);
   DelaunayProcess process(problem);

@@ -107,13 +107,16 @@ class LineEnergy : public LocalEnergy {
   void ExtendFreeEnds(std::vector<Polyline>* lines) const;
   // How much a line runs through each pixel, in [0, 1] (1 − the best
   // summand over directions): the birth density's shape.
-  const cv::Mat& gradient_magnitude() const { return magnitude_; }
+  const cv::Mat& line_strength() const { return line_strength_; }
 
  private:
   static constexpr int kOrientations = 12;
   LineNetworkOptions options_;
   double length_b_px_ = 0;
-  cv::Mat magnitude_;  // CV_32F, see gradient_magnitude()
+  // The summand map of the edge direction nearest `direction`.
+  static int Orientation(const Vec2& direction);
+
+  cv::Mat line_strength_;  // CV_32F, see line_strength()
   // Per edge direction kπ/12: the summand of eq. 6.9 averaged across the band.
   std::array<cv::Mat, kOrientations> summand_;
 };

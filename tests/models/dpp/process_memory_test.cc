@@ -44,7 +44,7 @@ std::shared_ptr<ProcessProblem> TileGridProblem() {
   po.edge_marks = true;
   po.face_marks = false;
   return std::make_shared<ProcessProblem>(image.cols, image.rows,
-                                          BirthWeights(energy->gradient_magnitude()), energy, po);
+                                          BirthWeights(energy->line_strength()), energy, po);
 }
 
 TEST(ProcessMemoryTest, ResidentMemoryStaysFlatOverALongLineNetworkChain) {

@@ -51,7 +51,7 @@ std::shared_ptr<ProcessProblem> Problem(bool edges, bool faces) {
   po.face_marks = faces;
   po.poisson = 50;
   return std::make_shared<ProcessProblem>(img.cols, img.rows,
-                                          BirthWeights(energy->gradient_magnitude()), energy, po);
+                                          BirthWeights(energy->line_strength()), energy, po);
 }
 
 bool Same(const DelaunayProcess::Snapshot& a, const DelaunayProcess::Snapshot& b) {
