@@ -5,6 +5,7 @@ add_library(parsimony_io STATIC
   dpp_format.cc
   file_util.cc
   image.cc
+  image_codecs.cc
   json_report.cc
   svg.cc
 )
@@ -13,5 +14,7 @@ target_include_directories(parsimony_io PUBLIC ${PARSIMONY_ROOT})
 target_link_libraries(parsimony_io PUBLIC
   parsimony::engine
   ${OpenCV_LIBS}
+  PNG::PNG
+  JPEG::JPEG
   nlohmann_json::nlohmann_json
 )

@@ -5,6 +5,10 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cctype>
+#include <climits>
+#include <cstdlib>
+#include <filesystem>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -14,12 +18,17 @@ namespace parsimony::io {
 namespace internal {
 
 std::string QuotePath(const std::string& path) {
-  std::string out = "\"";
+  auto plain = [](unsigned char c) {
+    return std::isalnum(c) || std::strchr("/._-+:,@%=~", c) != nullptr || c >= 0x80;
+  };
+  bool needs_quotes = path.empty();
+  for (const char c : path) needs_quotes = needs_quotes || !plain(static_cast<unsigned char>(c));
+  if (!needs_quotes) return path;
+  std::string out = "'";
   for (const char c : path) {
     const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
+    if (c == '\'') {
+      out += "'\\''";
     } else if (u < 0x20 || u == 0x7f) {
       char buf[8];
       std::snprintf(buf, sizeof(buf), "\\x%02x", u);
@@ -28,7 +37,7 @@ std::string QuotePath(const std::string& path) {
       out += c;
     }
   }
-  out += '"';
+  out += "'";
   return out;
 }
 
@@ -88,20 +97,114 @@ void SyncDirectoryBestEffort(const std::string& path) {
 
 }  // namespace
 
+StatusOr<OutputTarget> CheckOutputPath(const std::string& path) {
+  if (path.empty()) {
+    return InvalidArgument("an empty output path; give a file name (or - for standard output)");
+  }
+  OutputTarget target;
+  target.path = path;
+  target.file = path;
+  if (path == "-") {
+    target.kind = OutputTarget::Kind::kStream;
+    target.exists = true;
+    return target;
+  }
+  const std::string prefix = "cannot write " + QuotePath(path) + ": ";
+  struct stat st;
+  if (::stat(path.c_str(), &st) == 0) {
+    target.exists = true;
+    if (S_ISDIR(st.st_mode)) {
+      return FailedPrecondition(prefix + "it is a directory; choose a file name");
+    }
+    if (S_ISFIFO(st.st_mode) || S_ISCHR(st.st_mode)) {
+      target.kind = OutputTarget::Kind::kStream;
+      if (::access(path.c_str(), W_OK) != 0) return WriteError(errno, path, "cannot open it");
+      return target;
+    }
+    if (!S_ISREG(st.st_mode)) {
+      return FailedPrecondition(prefix + (S_ISBLK(st.st_mode) ? "it is a block device"
+                                                              : "it is a socket") +
+                                ", not a file; choose a file name");
+    }
+    struct stat link;
+    if (::lstat(path.c_str(), &link) == 0 && S_ISLNK(link.st_mode)) {
+      char* resolved = ::realpath(path.c_str(), nullptr);
+      if (resolved == nullptr) {
+        return WriteError(errno, path, "cannot resolve the symbolic link");
+      }
+      target.file = resolved;
+      std::free(resolved);
+    }
+    if (::access(target.file.c_str(), W_OK) != 0) {
+      return FailedPrecondition(prefix + "the file is read-only (" + ErrnoMessage(errno) +
+                                "); make it writable or choose another name");
+    }
+  } else {
+    const int errnum = errno;
+    struct stat link;
+    if (errnum == ENOENT && ::lstat(path.c_str(), &link) == 0) {
+      return FailedPrecondition(prefix +
+                                "it is a symbolic link to a missing file; remove the link or "
+                                "create its target");
+    }
+    if (errnum != ENOENT) return WriteError(errnum, path, "cannot inspect the path");
+  }
+  // Replacing a file atomically creates a temporary beside it.
+  const std::string dir = DirectoryOf(target.file);
+  if (::stat(dir.c_str(), &st) != 0) {
+    if (errno == ENOENT || errno == ENOTDIR) {
+      return NotFound(prefix + "the directory " + QuotePath(dir) +
+                      " does not exist; create it first");
+    }
+    return WriteError(errno, path, "cannot inspect the directory " + QuotePath(dir));
+  }
+  if (!S_ISDIR(st.st_mode)) {
+    return FailedPrecondition(prefix + QuotePath(dir) + " is not a directory");
+  }
+  if (::access(dir.c_str(), W_OK | X_OK) != 0) {
+    return FailedPrecondition(prefix + "cannot create files in " + QuotePath(dir) + " (" +
+                              ErrnoMessage(errno) + "); choose another directory");
+  }
+  return target;
+}
+
+namespace {
+
+// A FIFO, a character device or standard output takes the bytes in place:
+// renaming a regular file over it would destroy it (as root, /dev/null).
+Status WriteInPlace(const OutputTarget& target, const std::string& contents) {
+  const bool is_stdout = target.path == "-";
+  const int fd = is_stdout ? STDOUT_FILENO
+                           : ::open(target.path.c_str(), O_WRONLY | O_CLOEXEC | O_NOCTTY);
+  if (fd < 0) return WriteError(errno, target.path, "cannot open it");
+  const char* data = contents.data();
+  size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      const int errnum = errno;
+      if (!is_stdout) ::close(fd);
+      return WriteError(errnum, target.path, "write failed");
+    }
+    data += n;
+    left -= static_cast<size_t>(n);
+  }
+  if (!is_stdout && ::close(fd) != 0) return WriteError(errno, target.path, "close failed");
+  return Status::Ok();
+}
+
+}  // namespace
+
 Status WriteFileAtomically(const std::string& path,
                            const std::string& contents) {
-  if (path.empty())
-    return InvalidArgument("cannot write a file with an empty path");
-  // Renaming a file over a directory fails late and confusingly (EISDIR from
-  // rename after all bytes are written); say so up front.
-  struct stat st;
-  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-    return FailedPrecondition("cannot write " + QuotePath(path) +
-                              ": it is a directory; choose a file name");
-  }
+  StatusOr<OutputTarget> target = CheckOutputPath(path);
+  if (!target.ok()) return target.status();
+  if (target->kind == OutputTarget::Kind::kStream) return WriteInPlace(*target, contents);
+  const std::string& file = target->file;
 
   static std::atomic<unsigned long> counter{0};
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid()) + "." +
+  const std::string tmp = file + ".tmp." + std::to_string(::getpid()) + "." +
                           std::to_string(counter.fetch_add(1));
   const int fd =
       ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
@@ -135,14 +238,27 @@ Status WriteFileAtomically(const std::string& path,
     ::unlink(tmp.c_str());
     return WriteError(errnum, path, "close of " + QuotePath(tmp) + " failed");
   }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+  if (::rename(tmp.c_str(), file.c_str()) != 0) {
     const int errnum = errno;
     ::unlink(tmp.c_str());
     return WriteError(errnum, path,
                       "rename from " + QuotePath(tmp) + " failed");
   }
-  SyncDirectoryBestEffort(path);
+  SyncDirectoryBestEffort(file);
   return Status::Ok();
+}
+
+bool SameFile(const std::string& a, const std::string& b) {
+  if (a == "-" || b == "-") return a == b;
+  struct stat sa, sb;
+  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
+    return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+  }
+  std::error_code ea, eb;
+  const auto ca = std::filesystem::weakly_canonical(std::filesystem::absolute(a, ea), ea);
+  const auto cb = std::filesystem::weakly_canonical(std::filesystem::absolute(b, eb), eb);
+  if (ea || eb) return a == b;
+  return ca == cb;
 }
 
 StatusOr<std::string> ReadFile(const std::string& path) {

@@ -11,21 +11,63 @@
 
 namespace parsimony::io {
 
-// Writes `contents` to `path`, replacing any existing file atomically.
+// What an output path names, once symbolic links are followed; see
+// CheckOutputPath.
+struct OutputTarget {
+  enum class Kind {
+    // A regular file, or none yet: replaced atomically (temporary + rename).
+    kFile,
+    // Standard output ("-"), a FIFO or a character device (/dev/null,
+    // /dev/stdout, a terminal): written in place, never replaced.
+    kStream,
+  };
+  Kind kind = Kind::kFile;
+  // The path as given.
+  std::string path;
+  // For kFile: the file that gets replaced, which for a symbolic link is its
+  // (existing) target, so the link stays a link; `path` otherwise.
+  std::string file;
+  // Whether something exists at `path` now.
+  bool exists = false;
+};
+
+// Checks, before any work, that `path` can be written as WriteFileAtomically
+// would: OK for "-" (standard output), a FIFO or a character device that may
+// be written, an existing writable regular file (or a symbolic link to one)
+// in a writable directory, or a new file in an existing writable directory.
+// Refused, with a message naming the path and what to do: an empty path
+// (kInvalidArgument); a missing directory (kNotFound); a directory, a block
+// device, a socket, a dangling symbolic link, a read-only file or directory
+// (kFailedPrecondition).
+StatusOr<OutputTarget> CheckOutputPath(const std::string& path);
+
+// Writes `contents` to `path`, as CheckOutputPath classifies it.
 //
-// The bytes go to a temporary file in the same directory (`path` +
-// ".tmp.<pid>.<n>", n a per-process counter so that threads writing the same
-// path do not share a temporary), which is flushed, fsync'ed and renamed over
-// `path`; the directory is then fsync'ed (best effort) so the rename survives a
-// power loss. On failure the temporary is removed, `path` is untouched and the
-// Status names the file and the OS reason:
+// A regular file (or a new one) is replaced atomically: the bytes go to a
+// temporary file in the same directory (the file + ".tmp.<pid>.<n>", n a
+// per-process counter so that threads writing the same path do not share a
+// temporary), which is flushed, fsync'ed and renamed over the file; the
+// directory is then fsync'ed (best effort) so the rename survives a power
+// loss. A symbolic link to a regular file has its target replaced and stays
+// a link. "-" (standard output), a FIFO or a character device is written in
+// place and never replaced by a regular file (`-o /dev/null` discards the
+// output, `-o /dev/full` fails with "No space left on device").
+// On failure the temporary is removed, the file is untouched and the Status
+// names the path and the OS reason:
+//   kInvalidArgument     an empty path;
 //   kNotFound            the directory does not exist;
 //   kResourceExhausted   the disk or quota is full;
-//   kFailedPrecondition  anything else (permissions, `path` is a directory...).
+//   kFailedPrecondition  anything else (permissions, `path` is a directory,
+//                        a block device, a dangling link...).
 // The new file gets mode 0666 & ~umask. Thread-safe; concurrent writers of the
 // same path each succeed and the last rename wins.
 Status WriteFileAtomically(const std::string& path,
                            const std::string& contents);
+
+// Whether `a` and `b` name the same file: the same device and inode when
+// both exist (hard links, symbolic links, "./x" and "x" included), else the
+// same absolute path with "." and ".." resolved. "-" is standard output.
+bool SameFile(const std::string& a, const std::string& b);
 
 // Reads the whole file at `path`.
 // Errors: kNotFound (no such file), kInvalidArgument (a directory or another
@@ -35,8 +77,10 @@ StatusOr<std::string> ReadFile(const std::string& path);
 
 namespace internal {
 
-// `path` in double quotes with control characters (newlines included) and
-// quotes escaped, so that a message that names it stays on one line.
+// `path` as a user typed it, so that a message names it in the user's words;
+// in single quotes, shell style, when it holds blanks, quotes or other
+// characters a shell would split on, with control characters (newlines
+// included) written as \xNN so that the message stays on one line.
 std::string QuotePath(const std::string& path);
 
 // strerror(errnum) without the thread-safety problems of strerror.

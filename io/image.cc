@@ -9,11 +9,15 @@
 #include <cstdio>
 #include <cstring>
 #include <exception>
+#include <iostream>
+#include <mutex>
+#include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "io/file_util.h"
+#include "io/image_codecs.h"
 
 namespace parsimony::io {
 namespace internal {
@@ -309,6 +313,10 @@ namespace {
 
 using internal::QuotePath;
 
+// OpenCV's decoders refuse more pixels than this (CV_IO_MAX_IMAGE_PIXELS),
+// and would then call the file corrupt.
+constexpr int64_t kOpenCvMaxPixels = int64_t{1} << 30;
+
 constexpr char kAcceptedFormats[] =
     "PNG, JPEG, BMP, TIFF, WebP, PNM (PBM/PGM/PPM/PAM), PFM, JPEG 2000, "
     "Sun raster, Radiance HDR";
@@ -362,9 +370,10 @@ Status CheckSize(const std::string& prefix, const std::string& format,
     return ResourceExhausted(
         prefix + "the " + format + " image is " + size + " = " +
         std::to_string(pixels) +
-        " pixels, more than ImageLoadOptions.max_pixels = " +
-        std::to_string(options.max_pixels) +
-        "; downscale it or raise max_pixels");
+        " pixels, more than ImageLoadOptions.max_pixels (" +
+        std::to_string(options.max_pixels) + "); downscale it" +
+        (options.max_pixels < kOpenCvMaxPixels ? " or raise ImageLoadOptions.max_pixels"
+                                               : " (OpenCV decodes at most 2^30 pixels)"));
   }
   if (width > INT_MAX || height > INT_MAX) {
     return ResourceExhausted(prefix + "the " + format + " image is " + size +
@@ -415,6 +424,69 @@ cv::Mat CompositeOnWhite(const cv::Mat& m) {
   return out;
 }
 
+// One line of what a library printed, folded into a message.
+std::string Folded(std::string text, size_t max_chars = 240) {
+  for (char& c : text) {
+    if (c == '\n' || c == '\r' || c == '\t') c = ' ';
+  }
+  std::string out;
+  for (const char c : text) {
+    if (c == ' ' && (out.empty() || out.back() == ' ')) continue;
+    out += c;
+  }
+  while (!out.empty() && out.back() == ' ') out.pop_back();
+  if (out.size() > max_chars) out = out.substr(0, max_chars) + "...";
+  return out;
+}
+
+// OpenCV's imdecode prints what its readers throw on std::cerr
+// ("imdecode_(''): can't read data: ...", then a blank line) and returns an
+// empty Mat. std::cerr is redirected into a buffer while it runs, under a
+// mutex since the redirection is process-wide; what it caught becomes
+// `*detail`. (C stdio, which parsimony's own messages use, is untouched.)
+StatusOr<cv::Mat> DecodeWithOpenCv(const uint8_t* data, size_t size, const std::string& format,
+                                   const std::string& prefix, std::string* detail) {
+  // JPEG has no alpha, and without IMREAD_UNCHANGED OpenCV applies the EXIF
+  // orientation, which is what the photographer saw.
+  const int flags = format == "JPEG" ? cv::IMREAD_ANYCOLOR | cv::IMREAD_ANYDEPTH
+                                     : cv::IMREAD_UNCHANGED;
+  static std::mutex cerr_mutex;
+  std::lock_guard<std::mutex> lock(cerr_mutex);
+  std::ostringstream captured;
+  std::streambuf* const saved = std::cerr.rdbuf(captured.rdbuf());
+  cv::Mat decoded;
+  std::string exception_text;
+  try {
+    // imdecode only reads the buffer; the const_cast is for cv::Mat's API.
+    const cv::Mat buffer(1, static_cast<int>(size), CV_8U, const_cast<uint8_t*>(data));
+    decoded = cv::imdecode(buffer, flags);
+  } catch (const cv::Exception& e) {
+    exception_text = e.err;
+  } catch (const std::bad_alloc&) {
+    std::cerr.rdbuf(saved);
+    return ResourceExhausted(prefix + "out of memory while decoding the " + format +
+                             " image; lower ImageLoadOptions.max_pixels or free memory");
+  } catch (const std::exception& e) {
+    exception_text = e.what();
+  }
+  std::cerr.rdbuf(saved);
+  std::string said = captured.str();
+  // OpenCV's wrapper around the reader's own words.
+  for (const char* noise : {"imdecode_(''): ", "can't read data: ", "can't read header: "}) {
+    const size_t at = said.find(noise);
+    if (at != std::string::npos) said.erase(at, std::strlen(noise));
+  }
+  // "OpenCV(4.6.0) file.cpp:102: error: (-2:Unspecified error) What" says What.
+  const size_t error_at = said.find("error: (");
+  if (error_at != std::string::npos) {
+    const size_t close = said.find(") ", error_at);
+    if (close != std::string::npos) said = said.substr(close + 2);
+  }
+  const std::string text = Folded(exception_text.empty() ? said : exception_text);
+  if (!text.empty()) *detail = " (OpenCV: " + text + ")";
+  return decoded;
+}
+
 StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size,
                              const std::string& name,
                              const ImageLoadOptions& options) {
@@ -428,9 +500,8 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size,
       static_cast<uint64_t>(options.max_file_bytes)) {
     return ResourceExhausted(
         prefix + "the file has " + std::to_string(size) +
-        " bytes, more than ImageLoadOptions.max_file_bytes = " +
-        std::to_string(options.max_file_bytes) +
-        "; recompress it or raise max_file_bytes");
+        " bytes, more than the limit of " +
+        std::to_string(options.max_file_bytes) + " bytes; recompress it");
   }
 
   // The header is read before decoding so that the pixel limit protects the
@@ -451,26 +522,46 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size,
                                         *header.height, options));
   }
 
-  // JPEG has no alpha, and without IMREAD_UNCHANGED OpenCV applies the EXIF
-  // orientation, which is what the photographer saw.
-  const int flags = header.format == "JPEG"
-                        ? cv::IMREAD_ANYCOLOR | cv::IMREAD_ANYDEPTH
-                        : cv::IMREAD_UNCHANGED;
+  std::vector<std::string> warnings;
   cv::Mat decoded;
-  std::string exception_text;
-  try {
-    // imdecode only reads the buffer; the const_cast is for cv::Mat's API.
-    const cv::Mat buffer(1, static_cast<int>(size), CV_8U,
-                         const_cast<uint8_t*>(data));
-    decoded = cv::imdecode(buffer, flags);
-  } catch (const cv::Exception& e) {
-    exception_text = e.err;
-  } catch (const std::bad_alloc&) {
-    return ResourceExhausted(prefix + "out of memory while decoding the " +
-                             header.format +
-                             " image; lower max_pixels or free memory");
-  } catch (const std::exception& e) {
-    exception_text = e.what();
+  std::string detail;
+  if (header.format == "PNG") {
+    std::string error;
+    decoded = internal::DecodePng(data, size, &error);
+    if (decoded.empty()) detail = " (libpng: " + error + ")";
+  } else {
+    if (header.format == "JPEG") {
+      const internal::JpegCheck check = internal::CheckJpeg(data, size);
+      if (check.fatal) {
+        return DataLoss(prefix + "the JPEG data is corrupt and cannot be decoded (libjpeg: " +
+                        check.message + "); re-export or re-download it");
+      }
+      if (check.warnings > 0) {
+        const std::string what = "the JPEG data is damaged (libjpeg: " + check.message +
+                                 (check.warnings > 1
+                                      ? "; " + std::to_string(check.warnings) + " warnings"
+                                      : std::string()) +
+                                 ")";
+        if (!options.accept_damaged) {
+          return DataLoss(prefix + what +
+                          "; re-export or re-download it, or pass "
+                          "ImageLoadOptions.accept_damaged to use what decodes");
+        }
+        std::string error;
+        decoded = internal::DecodeDamagedJpeg(data, size, &error);
+        if (decoded.empty()) {
+          return DataLoss(prefix + "the JPEG data is corrupt and cannot be decoded (libjpeg: " +
+                          error + "); re-export or re-download it");
+        }
+        warnings.push_back(QuotePath(name) + ": " + what +
+                           "; using what decodes, the missing part grey");
+      }
+    }
+    if (decoded.empty()) {
+      StatusOr<cv::Mat> m = DecodeWithOpenCv(data, size, header.format, prefix, &detail);
+      if (!m.ok()) return m.status();
+      decoded = std::move(m).value();
+    }
   }
   if (decoded.empty()) {
     if (header.format == "OpenEXR") {
@@ -483,13 +574,6 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size,
       return InvalidArgument(
           prefix + "this build of OpenCV cannot decode " + header.format +
           " images; convert it to PNG (accepted: " + kAcceptedFormats + ")");
-    }
-    std::string detail;
-    if (!exception_text.empty()) {
-      for (char& c : exception_text) {
-        if (c == '\n' || c == '\r') c = ' ';
-      }
-      detail = " (OpenCV: " + exception_text + ")";
     }
     return DataLoss(prefix + "the " + header.format +
                     " data is corrupt or truncated and cannot be decoded" +
@@ -541,16 +625,17 @@ StatusOr<LoadedImage> Decode(const uint8_t* data, size_t size,
     return Internal(prefix + "colour conversion failed: " + e.err);
   }
   image.pixels = std::move(pixels);
+  image.warnings = std::move(warnings);
   return image;
 }
 
 }  // namespace
 
 Status ImageLoadOptions::Check() const {
-  if (max_pixels <= 0) {
-    return InvalidArgument(
-        "ImageLoadOptions.max_pixels = " + std::to_string(max_pixels) +
-        " is invalid: it must be > 0");
+  if (max_pixels <= 0 || max_pixels > kOpenCvMaxPixels) {
+    return InvalidArgument("ImageLoadOptions.max_pixels = " + std::to_string(max_pixels) +
+                           " must be in [1, " + std::to_string(kOpenCvMaxPixels) +
+                           "] (OpenCV decodes at most 2^30 pixels)");
   }
   if (max_file_bytes <= 0 || max_file_bytes > INT_MAX) {
     return InvalidArgument(
@@ -585,9 +670,8 @@ StatusOr<LoadedImage> LoadImage(const std::string& path,
   if (S_ISREG(st.st_mode) && st.st_size > options.max_file_bytes) {
     return ResourceExhausted(
         prefix + "the file has " + std::to_string(st.st_size) +
-        " bytes, more than ImageLoadOptions.max_file_bytes = " +
-        std::to_string(options.max_file_bytes) +
-        "; recompress it or raise max_file_bytes");
+        " bytes, more than the limit of " +
+        std::to_string(options.max_file_bytes) + " bytes; recompress it");
   }
   StatusOr<std::string> bytes = ReadFile(path);
   if (!bytes.ok()) return bytes.status();

@@ -20,7 +20,7 @@ struct ImageLoadOptions {
   // decoding for PNG, JPEG, BMP, PNM/PAM, TIFF, WebP and GIF (so a small
   // "decompression bomb" never allocates its pixels) and after decoding for
   // the other formats. Range: > 0. The default is 100 megapixels (~300 MB as
-  // 8-bit BGR).
+  // 8-bit BGR). At most 2^30, the most OpenCV's decoders allocate.
   int64_t max_pixels = 100'000'000;
   // Largest accepted file size in bytes, checked before the file is read.
   // Range: 1 to 2^31 - 1 (OpenCV decodes from an int-indexed buffer).
@@ -33,6 +33,10 @@ struct ImageLoadOptions {
   };
   // See Color.
   Color color = Color::kKeep;
+  // A JPEG that libjpeg decodes only with warnings (truncated, corrupt scan
+  // data, no end marker) is refused as damaged unless this is set; then what
+  // decodes is used (the missing part grey) and LoadedImage::warnings says so.
+  bool accept_damaged = false;
 
   // OK, or kInvalidArgument naming the field, its value and the rule.
   Status Check() const;
@@ -57,6 +61,10 @@ struct LoadedImage {
   // Container format recognised from the signature: "PNG", "JPEG", "BMP",
   // "TIFF", "WebP", "PNM", "PFM", "JPEG 2000", "Sun raster", "Radiance HDR".
   std::string format;
+  // What the caller should tell the user although the image loaded (a
+  // damaged JPEG accepted by ImageLoadOptions::accept_damaged); each names
+  // the file.
+  std::vector<std::string> warnings;
 };
 
 // Reads and decodes the image file at `path`; `options` is checked first.
@@ -66,9 +74,11 @@ struct LoadedImage {
 //                       this build cannot decode (GIF, OpenEXR);
 //   kDataLoss           an empty file, an unrecognised signature (the message
 //                       lists the accepted formats), zero width or height,
-//                       data that cannot be decoded (corrupt or truncated);
+//                       data that cannot be decoded (corrupt or truncated),
+//                       a damaged JPEG (unless accept_damaged);
 //   kResourceExhausted  more than max_pixels pixels or max_file_bytes bytes;
 //   kFailedPrecondition the file cannot be opened (permissions).
+// Nothing is printed: what the image libraries say is part of the message.
 // Thread-safe.
 StatusOr<LoadedImage> LoadImage(const std::string& path,
                                 const ImageLoadOptions& options = {});

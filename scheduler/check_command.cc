@@ -30,7 +30,7 @@ class CheckCommand final : public Command {
                  : color_ == "bgr" ? io::ImageLoadOptions::Color::kBgr
                                    : io::ImageLoadOptions::Color::kKeep;
     ctx.progress->Update("check: " + ctx.input);
-    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, load);
+    StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, load);
     if (!image.ok()) return image.status();
     if (!ctx.output.empty()) {
       PARSIMONY_RETURN_IF_ERROR(io::WritePng(ctx.output, image->pixels));

@@ -1,5 +1,9 @@
 #include "scheduler/cli.h"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -7,6 +11,7 @@
 #include <memory>
 
 #include "engine/rng.h"
+#include "io/file_util.h"
 #include "io/json_report.h"
 #include "scheduler/batch.h"
 #include "scheduler/command.h"
@@ -31,36 +36,27 @@ struct CommonOptions {
   int threads = -1;
   int64_t seed = 1;
   int64_t max_pixels = io::ImageLoadOptions().max_pixels;
+  bool accept_damaged = false;
 
   void Register(FlagParser& flags, bool batch) {
     if (batch) {
       flags.AddString("output", &output, "output directory (created if missing)", 'o');
     } else {
-      flags.AddString("output", &output, "output file", 'o');
+      flags.AddString("output", &output, "output file; - for standard output", 'o');
       flags.AddString("report", &report,
                       "write a JSON report (result, options used, timings) here");
     }
     flags.AddBool("quiet", &quiet, "no progress line on stderr");
-    flags.AddInt("threads", &threads, "threads to use; -1: all cores");
-    flags.AddInt("seed", &seed, "random seed; the same seed gives the same result");
-    flags.AddInt("max-pixels", &max_pixels,
-                 "refuse images with more pixels than this");
-  }
-  Status Check() const {
-    if (threads != -1 && threads < 1) {
-      return InvalidArgument("option --threads = " + std::to_string(threads) +
-                             " must be -1 (all cores) or >= 1");
-    }
-    if (seed < 0) {
-      return InvalidArgument("option --seed = " + std::to_string(seed) + " must be >= 0");
-    }
-    io::ImageLoadOptions load;
-    load.max_pixels = max_pixels;
-    if (!load.Check().ok()) {
-      return InvalidArgument("option --max-pixels = " + std::to_string(max_pixels) +
-                             " must be > 0");
-    }
-    return Status::Ok();
+    flags.AddInt("threads", &threads, "threads to use",
+                 Bounds::Closed(1, 1024).Or(-1, "all cores"));
+    flags.AddInt("seed", &seed, "random seed; the same seed gives the same result",
+                 Bounds::Closed(0, 9007199254740992.0));
+    flags.AddInt("max-pixels", &max_pixels, "refuse images with more pixels than this",
+                 Bounds::Closed(1, 1073741824), "ImageLoadOptions.max_pixels");
+    flags.AddBool("accept-damaged", &accept_damaged,
+                  "use what decodes of a truncated or corrupt JPEG (with a warning) instead of "
+                  "refusing it");
+    flags.MapField("ImageLoadOptions.accept_damaged", "accept-damaged");
   }
 };
 
@@ -70,8 +66,89 @@ uint64_t ImageIdOf(const std::string& name) {
   return SplitMix64(h);
 }
 
+// One line whatever the message holds.
 void PrintError(const std::string& message) {
-  std::fprintf(stderr, "parsimony: error: %s\n", message.c_str());
+  std::string line = message;
+  for (char& c : line) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  std::fprintf(stderr, "parsimony: error: %s\n", line.c_str());
+}
+
+std::string Lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string FormatName(const std::string& extension) {
+  if (extension == ".svg") return "SVG";
+  if (extension == ".png") return "PNG";
+  if (extension == ".json") return "JSON";
+  if (extension == ".dpp") return "a .dpp point file";
+  return extension;
+}
+
+// Whether `path` is where standard output goes (then the brief result line,
+// which goes to stdout, would corrupt the output).
+bool IsStandardOutput(const std::string& path) {
+  if (path == "-") return true;
+  struct stat a, b;
+  return ::stat(path.c_str(), &a) == 0 && ::fstat(STDOUT_FILENO, &b) == 0 &&
+         a.st_dev == b.st_dev && a.st_ino == b.st_ino;
+}
+
+// Every path of a single run checked before any work, outputs in the order
+// given (so -o's problem is the one shown when both -o and --report have
+// one): each output writable, with the extension of what it will hold,
+// never an input and never another output. A character device (/dev/null)
+// may take several outputs; a file may not.
+Status CheckPaths(const CommandInfo& info, const Command& command, const std::string& input,
+                  const CommonOptions& common) {
+  std::vector<NamedPath> inputs = {{"INPUT", input, ""}};
+  for (const NamedPath& p : command.ExtraInputs()) {
+    if (!p.path.empty()) inputs.push_back(p);
+  }
+  std::vector<NamedPath> outputs;
+  if (!common.output.empty()) outputs.push_back({"-o", common.output, info.output_extension});
+  if (!common.report.empty()) outputs.push_back({"--report", common.report, ".json"});
+  for (const NamedPath& p : command.ExtraOutputs()) {
+    if (!p.path.empty()) outputs.push_back(p);
+  }
+  std::vector<io::OutputTarget> targets;
+  for (const NamedPath& out : outputs) {
+    StatusOr<io::OutputTarget> target = io::CheckOutputPath(out.path);
+    if (!target.ok()) return Status(target.status().code(), out.flag + ": " + target.status().message());
+    const bool device = target->kind == io::OutputTarget::Kind::kStream && out.path != "-";
+    for (const NamedPath& in : inputs) {
+      if (!device && io::SameFile(out.path, in.path)) {
+        return InvalidArgument(out.flag + " " + out.path + " is the " +
+                               (in.flag == "INPUT" ? "input" : in.flag + " input") + " " +
+                               in.path + "; writing it would destroy it: choose another name");
+      }
+    }
+    for (size_t i = 0; i < targets.size(); ++i) {
+      const bool other_device =
+          targets[i].kind == io::OutputTarget::Kind::kStream && targets[i].path != "-";
+      if (!(device && other_device) && io::SameFile(out.path, targets[i].path)) {
+        return InvalidArgument(out.flag + " " + out.path + " is also " + outputs[i].flag + " " +
+                               targets[i].path + "; give each output a file of its own");
+      }
+    }
+    if (!out.extension.empty() && target->kind == io::OutputTarget::Kind::kFile) {
+      const std::string ext = Lower(fs::path(out.path).extension().string());
+      if (ext.empty()) {
+        std::fprintf(stderr, "parsimony: warning: %s %s has no extension; it will hold %s\n",
+                     out.flag.c_str(), out.path.c_str(), FormatName(out.extension).c_str());
+      } else if (ext != out.extension) {
+        std::string suggestion = fs::path(out.path).replace_extension(out.extension).string();
+        return InvalidArgument(out.flag + " " + out.path + ": '" + info.name + "' writes " +
+                               FormatName(out.extension) + " there, not " +
+                               FormatName(ext) + "; name it " + suggestion);
+      }
+    }
+    targets.push_back(*target);
+  }
+  return Status::Ok();
 }
 
 std::string TopHelp() {
@@ -125,6 +202,7 @@ JobContext ContextFrom(const CommonOptions& common, ProgressLine* progress) {
   JobContext ctx;
   ctx.num_threads = ResolveNumThreads(common.threads);
   ctx.load.max_pixels = common.max_pixels;
+  ctx.load.accept_damaged = common.accept_damaged;
   ctx.seed = static_cast<uint64_t>(common.seed);
   ctx.progress = progress;
   return ctx;
@@ -144,10 +222,10 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
     std::cout << info.summary << "\n\n" << flags.Help();
     return kExitOk;
   }
-  if (status.ok()) status = common.Check();
   if (status.ok()) status = command->CheckOptions();
+  if (status.ok()) status = CheckPaths(info, *command, inputs[0], common);
   if (!status.ok()) {
-    PrintError(status.message());
+    PrintError(flags.UserTerms(status.message()));
     return kExitUsage;
   }
 
@@ -167,15 +245,17 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
                                               result.status(),
                                               result.ok() ? *result : empty, seconds));
     if (!written.ok()) {
-      PrintError(written.message());
+      PrintError(flags.UserTerms(written.message()));
       return kExitJobFailed;
     }
   }
   if (!result.ok()) {
-    PrintError(result.status().message());
+    PrintError(flags.UserTerms(result.status().message()));
     return kExitJobFailed;
   }
-  if (!common.quiet && result->contains("brief")) {
+  const bool stdout_taken = IsStandardOutput(common.output) ||
+                            IsStandardOutput(common.report);
+  if (!common.quiet && !stdout_taken && result->contains("brief")) {
     std::cout << (*result)["brief"].get<std::string>() << "\n";
   }
   return kExitOk;
@@ -220,10 +300,9 @@ int RunBatchCommand(const std::vector<std::string>& args) {
     status = InvalidArgument("batch needs an output directory: -o DIR");
   }
   if (status.ok()) status = ParseShard(shard, &batch.shard_index, &batch.shard_count);
-  if (status.ok()) status = common.Check();
   if (status.ok()) status = command->CheckOptions();
   if (!status.ok()) {
-    PrintError(status.message());
+    PrintError(flags.UserTerms(status.message()));
     return kExitUsage;
   }
   batch.output_dir = common.output;
@@ -251,7 +330,7 @@ int RunBatchCommand(const std::vector<std::string>& args) {
     if (!result.ok()) {
       progress.Finish();
       std::fprintf(stderr, "parsimony: %s failed: %s\n", item.input.c_str(),
-                   result.status().message().c_str());
+                   flags.UserTerms(result.status().message()).c_str());
       return result.status();
     }
     PARSIMONY_RETURN_IF_ERROR(written);
@@ -265,7 +344,7 @@ int RunBatchCommand(const std::vector<std::string>& args) {
   StatusOr<BatchSummary> summary = RunBatch(batch, job, on_item);
   progress.Finish();
   if (!summary.ok()) {
-    PrintError(summary.status().message());
+    PrintError(flags.UserTerms(summary.status().message()));
     return summary.status().code() == StatusCode::kInvalidArgument ? kExitUsage
                                                                     : kExitJobFailed;
   }
@@ -311,9 +390,15 @@ int RunCli(const std::vector<std::string>& args) {
     }
   }
   if (name == "dpp") {
-    PrintError(args.size() < 2 ? "'dpp' needs a subcommand: compress or decompress"
-                               : "unknown dpp subcommand '" + args[1] +
-                                     "' (see 'parsimony --help')");
+    std::string subcommands;
+    for (const CommandInfo& c : JobCommands()) {
+      if (c.name.rfind("dpp ", 0) != 0) continue;
+      subcommands += (subcommands.empty() ? "" : ", ") + c.name.substr(4);
+    }
+    PrintError((args.size() < 2 || args[1].empty()
+                    ? std::string("'dpp' needs a subcommand: ")
+                    : "unknown dpp subcommand '" + args[1] + "'; the subcommands are: ") +
+               subcommands + " (see 'parsimony --help')");
     return kExitUsage;
   }
   PrintError("unknown command '" + name + "' (see 'parsimony --help')");

@@ -37,6 +37,16 @@ struct JobContext {
   ProgressLine* progress = nullptr;  // never null while a job runs
 };
 
+// A file a command reads or writes besides INPUT, -o and --report, named by
+// its flag, so that the CLI can check every path before any work: that no
+// output is an input or another output, that outputs can be written and
+// carry the extension of what is written in them.
+struct NamedPath {
+  std::string flag;       // "--svg"
+  std::string path;       // empty: not asked for
+  std::string extension;  // what is written (".svg"); empty: anything
+};
+
 class Command {
  public:
   virtual ~Command() = default;
@@ -49,7 +59,15 @@ class Command {
   // returns the "result" part of the report. A non-OK Status fails this job
   // alone (exit 1, or a failed entry in a batch journal).
   virtual StatusOr<nlohmann::json> Run(const JobContext& ctx) = 0;
+  // Files read (--scribbles) and written (--svg) besides INPUT, -o and
+  // --report; see NamedPath.
+  virtual std::vector<NamedPath> ExtraInputs() const { return {}; }
+  virtual std::vector<NamedPath> ExtraOutputs() const { return {}; }
 };
+
+// io::LoadImage for a job: what the loader warns of (a damaged JPEG the user
+// accepted) goes to stderr as one "parsimony: warning:" line each.
+StatusOr<io::LoadedImage> LoadJobImage(const std::string& path, const io::ImageLoadOptions& load);
 
 struct CommandInfo {
   std::string name;

@@ -1,4 +1,6 @@
 // The table of job commands: the one place that wires models to names.
+#include <cstdio>
+
 #include "scheduler/check_command.h"
 #include "scheduler/command.h"
 #include "scheduler/dpp_command.h"
@@ -28,6 +30,16 @@ const std::vector<CommandInfo>& JobCommands() {
        {".dpp"}},
   };
   return kCommands;
+}
+
+StatusOr<io::LoadedImage> LoadJobImage(const std::string& path, const io::ImageLoadOptions& load) {
+  StatusOr<io::LoadedImage> image = io::LoadImage(path, load);
+  if (image.ok()) {
+    for (const std::string& w : image->warnings) {
+      std::fprintf(stderr, "parsimony: warning: %s\n", w.c_str());
+    }
+  }
+  return image;
 }
 
 const CommandInfo* FindJobCommand(const std::string& name) {

@@ -30,25 +30,22 @@ class DppCompressCommand final : public Command {
   void RegisterFlags(FlagParser& flags) override {
     flags_ = &flags;  // outlives every Run: it is the command line's parser
     flags.AddDouble("alpha", &options_.model.alpha,
-                    "simplicity against fidelity, in (0, 1): higher gives fewer points");
+                    "simplicity against fidelity: higher gives fewer points", Bounds::Open(0, 1),
+                    "CompressionOptions.alpha");
     flags.AddDouble("poisson", &options_.model.poisson,
-                    "Poisson parameter λ of the point prior |p|/λ (> 0)");
-    flags.AddInt("proposals", &options_.proposals, "proposals of the annealing");
-    flags.AddInt("points", &points_,
-                 "at most this many points (a size target; α then defaults to 1e-5); -1: no cap");
-    flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas");
+                    "Poisson parameter λ of the point prior |p|/λ", Bounds::OpenClosed(0, 1e9),
+                    "CompressionOptions.poisson");
+    flags.AddInt("proposals", &options_.proposals, "proposals of the annealing",
+                 Bounds::Closed(1000, 1e10), "CompressRunOptions.proposals");
+    flags.AddInt("points", &points_, "at most this many points (a size target; α then defaults "
+                 "to 1e-5)", Bounds::Closed(0, 1e7).Or(-1, "no cap"),
+                 "CompressionOptions.max_points");
+    flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas",
+                 Bounds::Closed(1, 256), "CompressRunOptions.num_chains");
   }
-  Status CheckOptions() const override {
-    if (points_ < -1) return InvalidArgument("option --points must be -1 (no cap) or >= 0");
-    const Status s = options_.Check();
-    if (!s.ok() && s.message().find("alpha") != std::string::npos) {
-      return InvalidArgument("option --alpha = " + std::to_string(options_.model.alpha) +
-                             " must be in (0, 1)");
-    }
-    return s;
-  }
+  Status CheckOptions() const override { return options_.Check(); }
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
-    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
+    StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     dpp::CompressRunOptions o = options_;
     if (points_ >= 0) {
@@ -199,24 +196,22 @@ io::SvgDocument TriangleSvg(const io::PointImage& points,
 class DppDecompressCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
-    flags.AddDouble("scale", &scale_, "render at this multiple of the stored size (> 0)");
+    flags.AddDouble("scale", &scale_, "render at this multiple of the stored size",
+                    Bounds::OpenClosed(0, 16));
     flags.AddString("svg", &svg_,
                     "also write the triangles as SVG here, at the decoded size, one linear "
                     "gradient each (for single runs: in a batch every job writes this file)");
   }
-  Status CheckOptions() const override {
-    if (!(scale_ > 0 && scale_ <= 16)) {
-      return InvalidArgument("option --scale must be in (0, 16]");
-    }
-    return Status::Ok();
-  }
+  Status CheckOptions() const override { return Status::Ok(); }
+  std::vector<NamedPath> ExtraOutputs() const override { return {{"--svg", svg_, ".svg"}}; }
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
     StatusOr<io::PointImage> in = io::ReadPointImage(ctx.input);
     if (!in.ok()) return in.status();
     const double out_pixels = in->width * scale_ * in->height * scale_;
     if (out_pixels > static_cast<double>(ctx.load.max_pixels)) {
-      return ResourceExhausted("decoding " + ctx.input + " at --scale " + std::to_string(scale_) +
-                               " makes more pixels than --max-pixels allows");
+      return ResourceExhausted(ctx.input + ": decoding at --scale " + FormatNumber(scale_) +
+                               " makes " + FormatNumber(std::round(out_pixels)) +
+                               " pixels, more than --max-pixels allows; lower --scale");
     }
     dpp::CompressedImage points;
     points.width = in->width;

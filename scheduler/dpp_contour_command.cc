@@ -3,7 +3,6 @@
 // red strokes mark, as closed polygons (models/dpp/contour.h, thesis 6.3.3).
 #include "scheduler/dpp_contour_command.h"
 
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -46,39 +45,33 @@ class DppContourCommand final : public Command {
                     "on the object and pure red (RGB 255,0,0) on the background, +-60 per "
                     "channel; other pixels are ignored (in a batch every job reads this file)");
     flags.AddDouble("alpha", &options_.model.alpha,
-                    "simplicity against fidelity, in (0, 1): higher gives fewer polygon vertices");
-    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing (>= 1000)");
-    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas (>= 1)");
+                    "simplicity against fidelity: higher gives fewer polygon vertices",
+                    Bounds::Open(0, 1), "ContourOptions.alpha");
+    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing",
+                 Bounds::Closed(1000, 1e10), "AnnealOptions.proposals");
+    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas",
+                 Bounds::Closed(1, 256), "AnnealOptions.num_chains");
   }
 
   Status CheckOptions() const override {
     if (scribbles_.empty()) {
       return InvalidArgument(
-          "option --scribbles PATH is required: an image the size of the input with blue "
+          "--scribbles PATH is required: an image the size of the input with blue "
           "(object) and red (background) strokes");
-    }
-    if (!(options_.model.alpha > 0 && options_.model.alpha < 1)) {
-      std::ostringstream err;
-      err << "option --alpha = " << options_.model.alpha << " must be in (0, 1)";
-      return InvalidArgument(err.str());
-    }
-    if (options_.anneal.proposals < 1000) {
-      return InvalidArgument("option --proposals = " + std::to_string(options_.anneal.proposals) +
-                             " must be >= 1000");
-    }
-    if (options_.anneal.num_chains < 1) {
-      return InvalidArgument("option --chains = " + std::to_string(options_.anneal.num_chains) +
-                             " must be >= 1");
     }
     return options_.Check();
   }
 
+  std::vector<NamedPath> ExtraInputs() const override {
+    return {{"--scribbles", scribbles_, ""}};
+  }
+
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
-    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
+    StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     io::ImageLoadOptions load = ctx.load;
     load.color = io::ImageLoadOptions::Color::kBgr;
-    StatusOr<io::LoadedImage> scribbles = io::LoadImage(scribbles_, load);
+    StatusOr<io::LoadedImage> scribbles = LoadJobImage(scribbles_, load);
     if (!scribbles.ok()) return scribbles.status();
 
     dpp::ContourRunOptions o = options_;

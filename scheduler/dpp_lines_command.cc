@@ -18,31 +18,24 @@ class DppLinesCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
     flags.AddDouble("alpha", &options_.model.alpha,
-                    "prior against fidelity, in (0, 1): higher gives fewer, longer lines");
+                    "prior against fidelity: higher gives fewer, longer lines", Bounds::Open(0, 1),
+                    "LineNetworkOptions.alpha");
     flags.AddDouble("beta", &options_.model.beta,
-                    "weight of the connectivity term (free ends, sharp turns), >= 0");
+                    "weight of the connectivity term (free ends, sharp turns)",
+                    Bounds::Closed(0, 1000), "LineNetworkOptions.beta");
     flags.AddDouble("band", &options_.model.band_px,
-                    "the widest line half-width in px looked for (>= 0.5)");
-    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing");
-    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas");
-    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px (> 0)");
+                    "the widest line half-width in px looked for", Bounds::Closed(0.5, 256),
+                    "LineNetworkOptions.band_px");
+    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing",
+                 Bounds::Closed(1000, 1e10), "AnnealOptions.proposals");
+    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas",
+                 Bounds::Closed(1, 256), "AnnealOptions.num_chains");
+    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px",
+                    Bounds::OpenClosed(0, 1000));
   }
-  Status CheckOptions() const override {
-    const dpp::LineNetworkOptions& m = options_.model;
-    if (!(m.alpha > 0 && m.alpha < 1)) {
-      return InvalidArgument("option --alpha = " + std::to_string(m.alpha) + " must be in (0, 1)");
-    }
-    if (!(m.beta >= 0)) return InvalidArgument("option --beta must be >= 0");
-    if (!(m.band_px >= 0.5)) return InvalidArgument("option --band must be >= 0.5");
-    if (options_.anneal.proposals < 1000) {
-      return InvalidArgument("option --proposals must be >= 1000");
-    }
-    if (options_.anneal.num_chains < 1) return InvalidArgument("option --chains must be >= 1");
-    if (!(stroke_width_ > 0)) return InvalidArgument("option --stroke-width must be > 0");
-    return options_.Check();
-  }
+  Status CheckOptions() const override { return options_.Check(); }
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
-    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
+    StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     dpp::LineRunOptions o = options_;
     o.anneal.seed = ctx.seed;

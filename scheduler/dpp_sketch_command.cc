@@ -18,39 +18,25 @@ namespace dpp = models::dpp;
 class DppSketchCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
-    flags.AddDouble("alpha", &options_.lines.model.alpha,
-                    "line network: prior against fidelity, in (0, 1)");
+    flags.AddDouble("alpha", &options_.lines.model.alpha, "line network: prior against fidelity",
+                    Bounds::Open(0, 1), "LineNetworkOptions.alpha");
     flags.AddDouble("lambda", &options_.curves.lambda,
-                    "curves: simplicity against fidelity, in [0, 1) (higher: fewer curves)");
+                    "curves: simplicity against fidelity (higher: fewer curves)",
+                    Bounds::ClosedOpen(0, 1), "CurveNetworkOptions.lambda");
     flags.AddDouble("band", &options_.lines.model.band_px,
-                    "the widest stroke half-width in px looked for (>= 0.5)");
+                    "the widest stroke half-width in px looked for", Bounds::Closed(0.5, 256),
+                    "LineNetworkOptions.band_px");
     flags.AddInt("proposals", &options_.lines.anneal.proposals,
-                 "proposals of the line network's annealing");
-    flags.AddInt("chains", &options_.lines.anneal.num_chains, "parallel tempering replicas");
-    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG curves in px (> 0)");
+                 "proposals of the line network's annealing", Bounds::Closed(1000, 1e10),
+                 "AnnealOptions.proposals");
+    flags.AddInt("chains", &options_.lines.anneal.num_chains, "parallel tempering replicas",
+                 Bounds::Closed(1, 256), "AnnealOptions.num_chains");
+    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG curves in px",
+                    Bounds::OpenClosed(0, 1000));
   }
-  Status CheckOptions() const override {
-    const double a = options_.lines.model.alpha, l = options_.curves.lambda;
-    if (!(a > 0 && a < 1)) {
-      return InvalidArgument("option --alpha = " + std::to_string(a) + " must be in (0, 1)");
-    }
-    if (!(l >= 0 && l < 1)) {
-      return InvalidArgument("option --lambda = " + std::to_string(l) + " must be in [0, 1)");
-    }
-    if (!(options_.lines.model.band_px >= 0.5)) {
-      return InvalidArgument("option --band must be >= 0.5");
-    }
-    if (options_.lines.anneal.proposals < 1000) {
-      return InvalidArgument("option --proposals must be >= 1000");
-    }
-    if (options_.lines.anneal.num_chains < 1) {
-      return InvalidArgument("option --chains must be >= 1");
-    }
-    if (!(stroke_width_ > 0)) return InvalidArgument("option --stroke-width must be > 0");
-    return options_.Check();
-  }
+  Status CheckOptions() const override { return options_.Check(); }
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
-    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, ctx.load);
+    StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     dpp::DppSketchOptions o = options_;
     o.lines.anneal.seed = ctx.seed;

@@ -21,31 +21,42 @@ class SketchCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
     flags.AddDouble("lambda", &options_.energy.lambda,
-                    "simplicity against fidelity, in [0, 1] (higher: fewer curves)");
-    flags.AddDouble("mu", &options_.energy.mu, "cost per Bézier degree (higher: straighter)");
+                    "simplicity against fidelity (higher: fewer curves)", Bounds::Closed(0, 1),
+                    "EnergyOptions.lambda");
+    flags.AddDouble("mu", &options_.energy.mu, "cost per Bézier degree (higher: straighter)",
+                    Bounds::Closed(0, 1000), "EnergyOptions.mu");
     flags.AddInt("threshold", &options_.skeleton.threshold,
-                 "ink is darker than this gray level; -1: Otsu");
+                 "ink is darker than this gray level", Bounds::Closed(1, 255).Or(-1, "Otsu"),
+                 "SkeletonOptions.threshold");
     flags.AddInt("ball-radius", &options_.skeleton.ball_radius_px,
-                 "trapped-ball radius in px: gaps narrower than ~2x this are closed");
+                 "trapped-ball radius in px: gaps narrower than ~2x this are closed",
+                 Bounds::Closed(1, 64), "SkeletonOptions.ball_radius_px");
     flags.AddBool("no-open-curves", &no_open_curves_,
                   "drawing of closed regions: do not look for open curves");
     flags.AddInt("chains", &chains_,
-                 "parallel tempering replicas; -1: one per core of this machine (not per "
-                 "--threads, so the result does not depend on the thread count)");
+                 "parallel tempering replicas (the default follows this machine's cores, not "
+                 "--threads, so the result does not depend on the thread count)",
+                 Bounds::Closed(1, 256).Or(-1, "one per core"), "SketchOptions.num_chains");
     flags.AddDouble("hottest-ratio", &options_.hottest_ratio,
-                    "initial temperature of the hottest replica relative to the coldest (>= 1)");
+                    "initial temperature of the hottest replica relative to the coldest",
+                    Bounds::Closed(1, 1e6), "SketchOptions.hottest_ratio");
     flags.AddDouble("swap-target", &options_.target_swap_acceptance,
-                    "the replicas' ladder adapts toward this swap acceptance, in (0, 1)");
+                    "the replicas' ladder adapts toward this swap acceptance", Bounds::Open(0, 1),
+                    "SketchOptions.target_swap_acceptance");
     flags.AddBool("tangent-continuity", &options_.finalize.tangent_continuity,
                   "align the tangents of almost collinear successive curves");
-    flags.AddDouble("stroke-width", &stroke_width_,
-                    "stroke width of the output curves in px; -1: median line thickness");
+    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the output curves in px",
+                    Bounds::OpenClosed(0, 1000).Or(-1, "median line thickness"));
     flags.AddDouble("split-error", &options_.split.max_rms_px,
-                    "initial segments are split until their RMS fitting error is below this (px)");
+                    "initial segments are split until their RMS fitting error is below this (px)",
+                    Bounds::OpenClosed(0, 100), "SplitOptions.max_rms_px");
     flags.AddInt("max-proposals", &options_.max_proposals,
-                 "stop the exploration after this many proposals; -1: cool to the end");
+                 "stop the exploration after this many proposals",
+                 Bounds::Closed(0, 1e12).Or(-1, "cool to the end"), "SketchOptions.max_proposals");
     flags.AddDouble("max-seconds", &options_.max_seconds,
-                    "anneal in this many seconds (cooling follows the clock); -1: by proposals");
+                    "anneal in this many seconds (cooling follows the clock)",
+                    Bounds::OpenClosed(0, 604800).Or(-1, "by proposals"),
+                    "SketchOptions.max_seconds");
     flags.AddString("dump-initial", &dump_initial_,
                     "write the initial segments, with their ids, to this SVG");
     flags.AddString("constraints", &constraints_path_,
@@ -55,15 +66,14 @@ class SketchCommand final : public Command {
   Status CheckOptions() const override {
     sk::SketchOptions o = options_;
     o.skeleton.open_curves = !no_open_curves_;
-    PARSIMONY_RETURN_IF_ERROR(o.Check());
-    if (chains_ != -1 && chains_ < 1) {
-      return InvalidArgument("option --chains = " + std::to_string(chains_) +
-                             " must be -1 (one per core) or >= 1");
-    }
-    if (stroke_width_ != -1 && !(stroke_width_ > 0)) {
-      return InvalidArgument("option --stroke-width must be -1 (median thickness) or > 0");
-    }
-    return Status::Ok();
+    return o.Check();
+  }
+
+  std::vector<NamedPath> ExtraInputs() const override {
+    return {{"--constraints", constraints_path_, ".json"}};
+  }
+  std::vector<NamedPath> ExtraOutputs() const override {
+    return {{"--dump-initial", dump_initial_, ".svg"}};
   }
 
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
@@ -77,7 +87,7 @@ class SketchCommand final : public Command {
     }
     io::ImageLoadOptions load = ctx.load;
     load.color = io::ImageLoadOptions::Color::kGray;
-    StatusOr<io::LoadedImage> image = io::LoadImage(ctx.input, load);
+    StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, load);
     if (!image.ok()) return image.status();
 
     sk::SketchOptions options = options_;

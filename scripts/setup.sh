@@ -13,6 +13,7 @@ PACKAGES=(
   libceres-dev libeigen3-dev            # nonlinear least squares, linear algebra
   libflann-dev                          # nearest neighbours
   libpotrace-dev                        # region outlines
+  libpng-dev libjpeg-dev                # PNG/JPEG read directly (silent, damage detected)
   libgoogle-glog-dev libgtest-dev       # logging, tests
   libboost-dev                          # tests: chi-square distribution
   nlohmann-json3-dev                    # JSON reports, journals, constraint files

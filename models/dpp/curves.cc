@@ -355,6 +355,9 @@ StatusOr<DppSketch> VectorizeByDpp(const cv::Mat& image, const DppSketchOptions&
                                    ParallelExecutor& executor,
                                    const TemperingCallback& callback, RunSummary* summary) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
+  // Checked here too, so that the message names this command, not the
+  // line-network stage it runs first.
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp sketch", 8));
   RunSummary run;
   StatusOr<LineNetwork> lines =
       ExtractLineNetwork(image, options.lines, executor, callback, &run);

@@ -27,7 +27,9 @@ Status CheckModelImage(const cv::Mat& image, const std::string& command, int min
   }
   if (image.cols < min_side || image.rows < min_side) {
     return InvalidArgument(command + " needs an image of at least " + std::to_string(min_side) +
-                           "x" + std::to_string(min_side) + " pixels");
+                           "x" + std::to_string(min_side) + " pixels, not " +
+                           std::to_string(image.cols) + "x" + std::to_string(image.rows) +
+                           "; upscale it");
   }
   return Status::Ok();
 }

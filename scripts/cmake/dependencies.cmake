@@ -8,6 +8,10 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)                               # g++
 find_package(nlohmann_json 3 REQUIRED)                                     # nlohmann-json3-dev
 find_package(glog REQUIRED)                                                # libgoogle-glog-dev
 find_package(Threads REQUIRED)
+# io/ reads PNG and JPEG with the libraries themselves, to keep their messages
+# off stderr and to see a damaged JPEG (OpenCV decodes it silently).
+find_package(PNG REQUIRED)                                                 # libpng-dev
+find_package(JPEG REQUIRED)                                                # libjpeg-dev
 
 if(BUILD_TESTING)
   find_package(GTest REQUIRED)                                             # libgtest-dev

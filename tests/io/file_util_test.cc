@@ -2,7 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+
 #include <algorithm>
+#include <fstream>
+#include <iterator>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -52,7 +56,7 @@ TEST(WriteFileAtomicallyTest, MissingDirectoryIsNotFound) {
   const Status status = WriteFileAtomically(path, "x");
   EXPECT_EQ(status.code(), StatusCode::kNotFound) << status.ToString();
   ExpectOneLineNaming(status, path);
-  EXPECT_NE(status.message().find("No such file or directory"),
+  EXPECT_NE(status.message().find("does not exist; create it first"),
             std::string::npos)
       << status.message();
   EXPECT_EQ(Listing(dir.path()), std::vector<std::string>{});
@@ -125,9 +129,92 @@ TEST(ReadFileTest, Errors) {
   ExpectOneLineNaming(read.status(), dir.path());
 }
 
-TEST(QuotePathTest, EscapesControlCharacters) {
-  EXPECT_EQ(internal::QuotePath("a/b.png"), "\"a/b.png\"");
-  EXPECT_EQ(internal::QuotePath("a\nb\"c"), "\"a\\x0ab\\\"c\"");
+TEST(QuotePathTest, PlainPathsAsTypedOthersShellQuoted) {
+  EXPECT_EQ(internal::QuotePath("a/b-1_c.png"), "a/b-1_c.png");
+  EXPECT_EQ(internal::QuotePath("my scan.png"), "'my scan.png'");
+  EXPECT_EQ(internal::QuotePath("it's.png"), "'it'\\''s.png'");
+  EXPECT_EQ(internal::QuotePath("a\nb\"c"), "'a\\x0ab\"c'");
+  EXPECT_EQ(internal::QuotePath(""), "''");
+}
+
+// The output kinds a user can name: a write must never turn a device, a FIFO
+// or a link into a regular file.
+TEST(WriteFileAtomicallyTest, CharacterDeviceIsWrittenInPlaceNotReplaced) {
+  ASSERT_TRUE(WriteFileAtomically("/dev/null", "discarded").ok());
+  struct stat st;
+  ASSERT_EQ(::stat("/dev/null", &st), 0);
+  EXPECT_TRUE(S_ISCHR(st.st_mode));
+  const Status full = WriteFileAtomically("/dev/full", std::string(100, 'x'));
+  EXPECT_EQ(full.code(), StatusCode::kResourceExhausted) << full.ToString();
+  ExpectOneLineNaming(full, "/dev/full");
+  ASSERT_EQ(::stat("/dev/full", &st), 0);
+  EXPECT_TRUE(S_ISCHR(st.st_mode));
+}
+
+TEST(WriteFileAtomicallyTest, FifoIsWrittenInPlace) {
+  TempDir dir;
+  const std::string fifo = dir.File("pipe");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::string received;
+  std::thread reader([&] {
+    std::ifstream in(fifo, std::ios::binary);
+    received.assign(std::istreambuf_iterator<char>(in), {});
+  });
+  EXPECT_TRUE(WriteFileAtomically(fifo, "through the pipe").ok());
+  reader.join();
+  EXPECT_EQ(received, "through the pipe");
+  struct stat st;
+  ASSERT_EQ(::lstat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  EXPECT_EQ(Listing(dir.path()), std::vector<std::string>{"pipe"});
+}
+
+TEST(WriteFileAtomicallyTest, SymlinkTargetIsReplacedAndTheLinkKept) {
+  TempDir dir;
+  const std::string target = dir.Write("target.svg", "old");
+  const std::string link = dir.File("link.svg");
+  std::filesystem::create_symlink(target, link);
+  ASSERT_TRUE(WriteFileAtomically(link, "new").ok());
+  EXPECT_TRUE(std::filesystem::is_symlink(link));
+  EXPECT_EQ(*ReadFile(target), "new");
+
+  const std::string dangling = dir.File("dangling.svg");
+  std::filesystem::create_symlink(dir.File("nowhere/x.svg"), dangling);
+  const Status s = WriteFileAtomically(dangling, "x");
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("symbolic link to a missing file"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::is_symlink(dangling));
+}
+
+TEST(CheckOutputPathTest, ClassifiesWhatAUserCanName) {
+  TempDir dir;
+  StatusOr<OutputTarget> t = CheckOutputPath("-");
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(t->kind, OutputTarget::Kind::kStream);
+  t = CheckOutputPath("/dev/null");
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(t->kind, OutputTarget::Kind::kStream);
+  t = CheckOutputPath(dir.File("new.svg"));
+  ASSERT_TRUE(t.ok());
+  EXPECT_EQ(t->kind, OutputTarget::Kind::kFile);
+  EXPECT_FALSE(t->exists);
+  EXPECT_EQ(CheckOutputPath("").status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(CheckOutputPath(dir.path()).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(CheckOutputPath(dir.File("no/dir/x.svg")).status().code(), StatusCode::kNotFound);
+}
+
+TEST(SameFileTest, SeesThroughLinksAndSpellings) {
+  TempDir dir;
+  const std::string a = dir.Write("a.png", "x");
+  std::filesystem::create_symlink(a, dir.File("l.png"));
+  std::filesystem::create_hard_link(a, dir.File("h.png"));
+  EXPECT_TRUE(SameFile(a, dir.File("l.png")));
+  EXPECT_TRUE(SameFile(a, dir.File("h.png")));
+  EXPECT_TRUE(SameFile(a, dir.File("./sub/../a.png")));
+  EXPECT_TRUE(SameFile(dir.File("new.svg"), dir.File("./new.svg")));
+  EXPECT_FALSE(SameFile(a, dir.File("b.png")));
+  EXPECT_TRUE(SameFile("-", "-"));
+  EXPECT_FALSE(SameFile("-", a));
 }
 
 }  // namespace
