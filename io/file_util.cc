@@ -185,7 +185,10 @@ Status WriteInPlace(const OutputTarget& target, const std::string& contents) {
       if (errno == EINTR) continue;
       const int errnum = errno;
       if (!is_stdout) ::close(fd);
-      return WriteError(errnum, target.path, "write failed");
+      // Not WriteError: "free some disk space" is no advice for /dev/full.
+      const std::string message =
+          "cannot write " + QuotePath(target.path) + ": " + ErrnoMessage(errnum);
+      return errnum == ENOSPC ? ResourceExhausted(message) : FailedPrecondition(message);
     }
     data += n;
     left -= static_cast<size_t>(n);

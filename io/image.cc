@@ -11,6 +11,7 @@
 #include <exception>
 #include <iostream>
 #include <mutex>
+#include <regex>
 #include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -476,6 +477,8 @@ StatusOr<cv::Mat> DecodeWithOpenCv(const uint8_t* data, size_t size, const std::
     const size_t at = said.find(noise);
     if (at != std::string::npos) said.erase(at, std::strlen(noise));
   }
+  // OpenCV's log lines, "[ERROR:0@0.009] global file.cpp (299) function What".
+  said = std::regex_replace(said, std::regex(R"(\[[A-Z]+:[^\]]*\] global \S+ \(\d+\) \S+ )"), "");
   // "OpenCV(4.6.0) file.cpp:102: error: (-2:Unspecified error) What" says What.
   const size_t error_at = said.find("error: (");
   if (error_at != std::string::npos) {

@@ -229,6 +229,10 @@ cv::Mat DecodePng(const uint8_t* data, size_t size, std::string* error) {
     return {};
   }
   png_set_read_fn(png, &source, PngRead);
+  // LoadImage's pixel limit, checked from the header before this, is the
+  // limit; libpng's own default (10^6 per side) would call a long strip
+  // corrupt.
+  png_set_user_limits(png, 0x7fffffff, 0x7fffffff);
   cv::Mat image;
   if (PngReadInfo(png, info)) {
     const int width = static_cast<int>(png_get_image_width(png, info));

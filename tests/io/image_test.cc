@@ -4,9 +4,11 @@
 
 #include <filesystem>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
+#include "io/image_codecs.h"
 #include "tests/io/temp_dir.h"
 
 namespace parsimony::io {
@@ -364,6 +366,94 @@ TEST(ReadImageHeaderTest, JpegWithLargeExifSegmentBeforeSof) {
   header = internal::ReadImageHeader(
       reinterpret_cast<const uint8_t*>(bytes.data()), 1000);
   EXPECT_TRUE(header.truncated);
+}
+
+// libpng read directly gives what OpenCV's reader gave (the models saw those
+// pixels before): every PNG layout OpenCV writes, bit for bit.
+TEST(DecodePngTest, SameMatAsOpenCvForEveryLayout) {
+  const cv::Mat bgr = TestImage();
+  cv::Mat gray, bgra, gray16, bgr16, bgra16;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  cv::cvtColor(bgr, bgra, cv::COLOR_BGR2BGRA);
+  for (int y = 0; y < bgra.rows; ++y) bgra.at<cv::Vec4b>(y, y % bgra.cols)[3] = 17;
+  gray.convertTo(gray16, CV_16U, 257);
+  bgr.convertTo(bgr16, CV_16U, 251);
+  bgra.convertTo(bgra16, CV_16U, 257);
+  struct Layout {
+    const char* name;
+    cv::Mat image;
+    std::vector<int> params;
+  };
+  const std::vector<Layout> layouts = {
+      {"gray", gray, {}},
+      {"bgr", bgr, {}},
+      {"bgra", bgra, {}},
+      {"gray16", gray16, {}},
+      {"bgr16", bgr16, {}},
+      {"bgra16", bgra16, {}},
+      {"bilevel", gray > 128, {cv::IMWRITE_PNG_BILEVEL, 1}},
+  };
+  for (const Layout& l : layouts) {
+    std::vector<uint8_t> bytes;
+    ASSERT_TRUE(cv::imencode(".png", l.image, bytes, l.params)) << l.name;
+    const cv::Mat expected = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
+    std::string error;
+    const cv::Mat got = internal::DecodePng(bytes.data(), bytes.size(), &error);
+    ASSERT_FALSE(got.empty()) << l.name << ": " << error;
+    ASSERT_EQ(got.type(), expected.type()) << l.name;
+    ASSERT_EQ(got.size(), expected.size()) << l.name;
+    EXPECT_EQ(cv::norm(got, expected, cv::NORM_INF), 0) << l.name;
+  }
+}
+
+// A JPEG cut anywhere, even by the two bytes of its end marker, decodes as
+// far as it goes with libjpeg's warning and OpenCV's silence: it must be
+// refused, naming the file, unless damage is accepted.
+TEST(LoadImageTest, TruncatedOrCorruptJpegIsRefusedUnlessAccepted) {
+  TempDir dir;
+  const std::string jpeg = Encode(".jpg", TestImage());
+  ASSERT_TRUE(LoadImage(dir.Write("whole.jpg", jpeg)).ok());
+  std::string corrupt = jpeg;
+  // A restart marker in the middle of the entropy-coded data.
+  corrupt[corrupt.size() / 2] = static_cast<char>(0xFF);
+  corrupt[corrupt.size() / 2 + 1] = static_cast<char>(0xD3);
+  const std::vector<std::pair<std::string, std::string>> damaged = {
+      {"quarter.jpg", jpeg.substr(0, jpeg.size() / 4)},
+      {"half.jpg", jpeg.substr(0, jpeg.size() / 2)},
+      {"no_eoi.jpg", jpeg.substr(0, jpeg.size() - 2)},
+      {"corrupt.jpg", corrupt},
+  };
+  for (const auto& [name, bytes] : damaged) {
+    const std::string path = dir.Write(name, bytes);
+    ExpectError(LoadImage(path), StatusCode::kDataLoss, path);
+    EXPECT_NE(LoadImage(path).status().message().find("damaged"), std::string::npos)
+        << LoadImage(path).status().message();
+    ImageLoadOptions accept;
+    accept.accept_damaged = true;
+    StatusOr<LoadedImage> image = LoadImage(path, accept);
+    ASSERT_TRUE(image.ok()) << image.status().ToString();
+    EXPECT_EQ(image->width, 64);
+    EXPECT_EQ(image->height, 48);
+    ASSERT_EQ(image->warnings.size(), 1u) << name;
+    EXPECT_NE(image->warnings[0].find(path), std::string::npos);
+  }
+}
+
+// The damaged-JPEG decoder is libjpeg with OpenCV's settings: on a whole
+// file it gives OpenCV's pixels, and it turns by the EXIF orientation.
+TEST(DecodeDamagedJpegTest, MatchesOpenCvOnAWholeFile) {
+  std::vector<uint8_t> bytes;
+  ASSERT_TRUE(cv::imencode(".jpg", TestImage(), bytes));
+  const cv::Mat expected = cv::imdecode(bytes, cv::IMREAD_COLOR);
+  std::string error;
+  const cv::Mat got = internal::DecodeDamagedJpeg(bytes.data(), bytes.size(), &error);
+  ASSERT_FALSE(got.empty()) << error;
+  ASSERT_EQ(got.type(), expected.type());
+  EXPECT_LE(cv::norm(got, expected, cv::NORM_INF), 1);
+  cv::Mat gray;
+  cv::cvtColor(TestImage(), gray, cv::COLOR_BGR2GRAY);
+  ASSERT_TRUE(cv::imencode(".jpg", gray, bytes));
+  EXPECT_EQ(internal::DecodeDamagedJpeg(bytes.data(), bytes.size(), &error).channels(), 1);
 }
 
 TEST(WritePngTest, RejectsUnsupportedImages) {

@@ -9,3 +9,15 @@ add_dependencies(cli_test parsimony)
 parsimony_add_test(NAME dpp_cli_test SOURCE dpp_cli_test.cc LABEL integration
                    LIBS parsimony::io nlohmann_json::nlohmann_json)
 add_dependencies(dpp_cli_test parsimony)
+# Files never destroyed, broken inputs never called good, errors in the
+# user's words: the real binary on a corpus the test generates.
+parsimony_add_test(NAME safety_test SOURCE safety_test.cc LABEL integration)
+add_dependencies(safety_test parsimony)
+if(PARSIMONY_SANITIZE)
+  # A few cases on the sanitized build (scripts/test.sh builds it): device
+  # and same-file writes, damaged JPEG / PNG / BMP decoding, flag parsing.
+  add_test(NAME safety_sanitize_test COMMAND safety_test
+           --gtest_filter=*DevNull*:*DevFull*:*Fifo*:*Symlink*:*OutputIsInput*:*Jpeg*:*TruncatedPng*:*TruncatedBmp*:*HexRefused*:*LambdaOutOfRange*:*HeaderAboveOpenCvLimit*)
+  set_tests_properties(safety_sanitize_test PROPERTIES LABELS sanitize TIMEOUT 600
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
+endif()
