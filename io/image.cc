@@ -11,7 +11,6 @@
 #include <exception>
 #include <iostream>
 #include <mutex>
-#include <regex>
 #include <sstream>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -478,7 +477,15 @@ StatusOr<cv::Mat> DecodeWithOpenCv(const uint8_t* data, size_t size, const std::
     if (at != std::string::npos) said.erase(at, std::strlen(noise));
   }
   // OpenCV's log lines, "[ERROR:0@0.009] global file.cpp (299) function What".
-  said = std::regex_replace(said, std::regex(R"(\[[A-Z]+:[^\]]*\] global \S+ \(\d+\) \S+ )"), "");
+  for (size_t at; (at = said.find("] global ")) != std::string::npos;) {
+    const size_t open = said.rfind('[', at);
+    size_t end = at + 9;
+    for (int token = 0; token < 3 && end < said.size(); ++token) {
+      end = said.find(' ', end);
+      end = end == std::string::npos ? said.size() : end + 1;
+    }
+    said.erase(open == std::string::npos ? at : open, end - (open == std::string::npos ? at : open));
+  }
   // "OpenCV(4.6.0) file.cpp:102: error: (-2:Unspecified error) What" says What.
   const size_t error_at = said.find("error: (");
   if (error_at != std::string::npos) {

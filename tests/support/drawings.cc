@@ -61,7 +61,11 @@ class Grid {
   }
 
  private:
-  static long long Pack(long x, long y) { return (static_cast<long long>(x) << 32) ^ (y & 0xffffffff); }
+  // Unsigned: shifting a negative cell index left is undefined.
+  static long long Pack(long x, long y) {
+    return static_cast<long long>((static_cast<unsigned long long>(x) << 32) ^
+                                  (static_cast<unsigned long long>(y) & 0xffffffffULL));
+  }
   long long Key(const Vec2& p) const {
     return Pack(static_cast<long>(std::floor(p.x() / cell_)),
                 static_cast<long>(std::floor(p.y() / cell_)));
