@@ -47,6 +47,12 @@ struct CompressionOptions {
   // refused: the chain lives on configurations of at most this size); -1:
   // no cap. With a small α this sizes a file for a byte budget.
   int max_points = -1;
+  // The grid (px) results are snapped to before their colours are refit:
+  // the .dpp format stores positions on a 1/4 px grid, and colours fit to
+  // positions the decoder does not see can be far off (a least-squares fit
+  // of nearly degenerate triangles balances extreme colours against each
+  // other). 0: no snapping.
+  double position_step_px = 0.25;
 
   Status Check() const;
 };
@@ -62,7 +68,8 @@ struct CompressionProblem {
   CompressionProblem(const cv::Mat& image, const CompressionOptions& options);
   CompressionOptions options;
   int width = 0, height = 0, channels = 0;
-  ImageStats stats;            // of the image scaled to [0, 1]
+  cv::Mat unit;                // the image scaled to [0, 1], CV_32FC(channels)
+  ImageStats stats;            // of `unit`
   AliasTable births;           // pixels, weighted by gradient magnitude
   std::vector<double> pixel_probability;
 };
@@ -89,6 +96,31 @@ class CompressionModel {
 
   int num_points() const { return static_cast<int>(points_.size()); }
   double RecomputeEnergy() const;
+
+  // Every vertex colour (corners included) at the joint least-squares optimum
+  // of the fidelity term for the current triangulation: the sparse normal
+  // equations Σ_f Σ_k,l (Σ_pixels λ_k λ_l) c_l = Σ_f Σ_pixels λ_k I, built
+  // from the per-triangle moments and solved by Eigen's sparse LDLT, then
+  // clamped to [0, 1]. A vertex whose star covers no pixel centre keeps its
+  // colour. The per-vertex colour moves only ever see one vertex at a time.
+  void RefitColors();
+  // Inserts up to `count` points at pixel centres where the squared error,
+  // averaged over about `spacing_px`, is largest, at least `spacing_px`
+  // apart (from each other and from the vertices), then refits every colour
+  // (RefitColors). `tested`: each point is kept only if, at its optimal
+  // colour, it lowers the error (a birth at zero temperature), which growing
+  // an annealed configuration needs: a point placed across a sharp edge
+  // raises the error there, its Delaunay flips undoing edges the chain had
+  // aligned (measured on clipart: MSE 5e-5 -> 2e-4 untested). Untested, with
+  // the pixel's colour: a start the chain then refines. Deterministic.
+  // Respects max_points. Returns how many were inserted.
+  int InsertAtLargestErrors(int count, double spacing_px, bool tested);
+  // Removes `count` points, each time those whose removal raises the error
+  // least (no two neighbours in one round), then refits. Deterministic.
+  void RemoveCheapest(int count);
+  // Every point moved to the nearest multiple of `step_px` (one of two
+  // points that land on one position is dropped); colours are kept.
+  void SnapToGrid(double step_px);
   // Mean squared error per pixel and channel, [0, 1] units.
   double Mse() const;
 
@@ -123,6 +155,10 @@ class CompressionModel {
   Proposal ProposeDeath(Rng& rng);
   Proposal ProposeRelocation(Rng& rng);
   Proposal ProposeColor(Rng& rng);
+  // Inserts a point at `at` at its optimal colour if that lowers the error.
+  bool TryInsert(const Point& at);
+  // Every finite vertex, corners first, in a fixed order.
+  std::vector<VertexHandle> AllVertices() const;
 
   std::shared_ptr<const CompressionProblem> problem_;
   Delaunay dt_;
@@ -135,11 +171,20 @@ class CompressionModel {
 
 struct CompressRunOptions {
   CompressionOptions model;
+  // With a point cap (model.max_points >= 0), the chain starts from that many
+  // points placed greedily where the error is largest (InsertAtLargestErrors
+  // in rounds) instead of the four corners: the annealing then refines a
+  // configuration of the right size instead of spending its proposals on
+  // births, which stop paying at low temperature.
+  bool greedy_start = true;
   // Proposals of the annealing (total over replicas); >= 1000.
   int64_t proposals = 200000;
   // Temperatures of the geometric annealing; 0 < final < initial.
   double initial_temperature = 1e-5;
   double final_temperature = 1e-8;
+  // The initial temperature from a greedy start (then the smaller of the
+  // two); in (final_temperature, initial_temperature].
+  double refine_initial_temperature = 1e-6;
   int num_chains = 1;
   uint64_t seed = 1;
   uint64_t image_id = 0;
@@ -152,6 +197,13 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
                                         ParallelExecutor& executor,
                                         const TemperingCallback& callback = {},
                                         RunSummary* summary = nullptr);
+
+// `points` (a result of CompressImage for `image`) grown or shrunk to
+// `target` points besides the corners, by InsertAtLargestErrors or
+// RemoveCheapest, colours refit. For rate control: the file size grows with
+// the point count. Deterministic.
+StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedImage& points,
+                                         int target, const CompressionOptions& options);
 
 // Renders colored points (re-triangulated) at `scale` × the image size,
 // as CV_8UC1 or CV_8UC3 (channels of the colors: 1 or 3).
