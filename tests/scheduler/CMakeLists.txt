@@ -21,3 +21,6 @@ if(PARSIMONY_SANITIZE)
   set_tests_properties(safety_sanitize_test PROPERTIES LABELS sanitize TIMEOUT 600
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
 endif()
+# dpp compress --bytes: the window and quality growing with the budget.
+parsimony_add_test(NAME rate_control_test SOURCE rate_control_test.cc LABEL quality TIMEOUT 600)
+add_dependencies(rate_control_test parsimony)

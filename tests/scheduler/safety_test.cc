@@ -202,6 +202,12 @@ const std::vector<Case>& Cases() {
       {"HeaderAboveOpenCvLimit", "check {d}/huge.png --max-pixels 1073741824", 1,
        {"huge.png", "1600000000 pixels", "2^30"}, {"corrupt"}},
       {"ScaleRange", "dpp decompress {d}/x.png --scale 20", 2, {"--scale 20: must be in (0, 16]"}},
+      {"BytesMalformed", "dpp compress {d}/x.png --bytes 4Q", 2, {"--bytes 4Q: expects a size"}},
+      {"BytesWithPoints", "dpp compress {d}/x.png --bytes 4K --points 9", 2,
+       {"--bytes and --points"}},
+      {"BytesBelowTheHeader", "dpp compress {d}/x.png -o {d}/a.dpp --bytes 10", 1,
+       {"--bytes 10: a .dpp file of this image takes at least"}, {},
+       {{"{d}/a.dpp", State::kAbsent}}},
       // --- Stale words -------------------------------------------------------
       {"DppSketchNamesItself", "dpp sketch {d}/tiny.png --quiet", 1, {"dpp sketch needs"},
        {"dpp lines"}},

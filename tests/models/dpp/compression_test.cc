@@ -145,3 +145,79 @@ TEST(CompressionTest, PointCapBoundsTheConfiguration) {
 
 }  // namespace
 }  // namespace parsimony::models::dpp
+
+namespace parsimony::models::dpp {
+namespace {
+
+double MseOf(const cv::Mat& image, const CompressedImage& c) {
+  auto problem = std::make_shared<CompressionProblem>(image, CompressionOptions());
+  CompressionModel model(problem);
+  model.Restore({c.points, c.colors});
+  return model.Mse();
+}
+
+TEST(CompressionTest, JointColourRefitNeverRaisesTheError) {
+  auto problem = std::make_shared<CompressionProblem>(Synthetic(96, 6), CompressionOptions());
+  CompressionModel model(problem);
+  Rng rng(7);
+  for (int i = 0; i < 4000; ++i) Step(model, 1e-5, rng, nullptr);
+  const double before = model.Mse();
+  model.RefitColors();
+  std::printf("MSE %.3g -> %.3g after the joint refit\n", before, model.Mse());
+  EXPECT_LT(model.Mse(), before);
+  EXPECT_NEAR(model.Energy(), model.RecomputeEnergy(), 1e-9 * model.Energy());
+  // At the optimum, a second refit changes nothing that matters.
+  const double at_optimum = model.Mse();
+  model.RefitColors();
+  EXPECT_NEAR(model.Mse(), at_optimum, 1e-6 * at_optimum);
+}
+
+TEST(CompressionTest, TestedInsertionsNeverRaiseTheError) {
+  auto problem = std::make_shared<CompressionProblem>(Synthetic(96, 8), CompressionOptions());
+  CompressionModel model(problem);
+  Rng rng(9);
+  for (int i = 0; i < 4000; ++i) Step(model, 1e-5, rng, nullptr);
+  model.RefitColors();
+  const int n = model.num_points();
+  const double before = model.Mse();
+  const int inserted = model.InsertAtLargestErrors(20, 3, /*tested=*/true);
+  EXPECT_GT(inserted, 0);
+  EXPECT_EQ(model.num_points(), n + inserted);
+  EXPECT_LE(model.Mse(), before);
+  EXPECT_NEAR(model.Energy(), model.RecomputeEnergy(), 1e-9 * model.Energy());
+}
+
+TEST(CompressionTest, ResizePointSetReachesTheCountOnTheGrid) {
+  const cv::Mat image = Synthetic(128, 10);
+  CompressRunOptions o;
+  o.model.alpha = 1e-5;
+  o.model.max_points = 150;
+  o.proposals = 20000;
+  SerialExecutor executor;
+  auto result = CompressImage(image, o, executor);
+  ASSERT_TRUE(result.ok());
+  const int n = static_cast<int>(result->points.size()) - 4;
+  const double mse = MseOf(image, *result);
+  auto shrunk = ResizePointSet(image, *result, n - 30, o.model);
+  ASSERT_TRUE(shrunk.ok());
+  EXPECT_EQ(static_cast<int>(shrunk->points.size()) - 4, n - 30);
+  // The cheapest fifth goes at little cost (it may even pay: the refit after
+  // it sees the whole new geometry).
+  EXPECT_LE(MseOf(image, *shrunk), mse * 1.5);
+  auto grown = ResizePointSet(image, *result, n + 40, o.model);
+  ASSERT_TRUE(grown.ok());
+  const int added = static_cast<int>(grown->points.size()) - 4 - n;
+  EXPECT_GT(added, 0);
+  EXPECT_LE(added, 40);
+  EXPECT_LE(MseOf(image, *grown), mse * 1.001);
+  std::printf("%d points: MSE %.3g; %d: %.3g; %d: %.3g\n", n, mse, n - 30, MseOf(image, *shrunk),
+              n + added, MseOf(image, *grown));
+  for (const auto* c : {&*result, &*shrunk, &*grown}) {
+    for (size_t i = 4; i < c->points.size(); ++i) {
+      for (const double v : c->points[i]) EXPECT_EQ(v * 4, std::round(v * 4));
+    }
+  }
+}
+
+}  // namespace
+}  // namespace parsimony::models::dpp
