@@ -2,11 +2,14 @@
 # images as cv::Mat and return engine geometry: no files, no threads.
 add_library(parsimony_models STATIC
   dpp/compression.cc
+  dpp/compression_run.cc
+  dpp/compression_steps.cc
   dpp/curves.cc
   dpp/contour.cc
   dpp/image_stats.cc
   dpp/lines.cc
   dpp/process.cc
+  dpp/process_kernels.cc
   sketch/finalize.cc
   sketch/fit.cc
   sketch/graph.cc

@@ -1,0 +1,148 @@
+// Running the compression model (annealing from a start sized by the point
+// cap, then the final deterministic steps), and decoding points to pixels.
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <glog/logging.h>
+
+#include "models/dpp/compression.h"
+#include "models/dpp/process.h"
+#include "models/dpp/triangle_moments.h"
+
+namespace parsimony::models::dpp {
+
+using internal::Affine;
+using internal::Barycentric;
+
+Status CompressRunOptions::Check() const {
+  PARSIMONY_RETURN_IF_ERROR(model.Check());
+  std::ostringstream err;
+  if (proposals < 1000) {
+    err << "CompressRunOptions.proposals = " << proposals << " must be >= 1000";
+  } else if (!(final_temperature > 0 && final_temperature < initial_temperature)) {
+    err << "CompressRunOptions.final_temperature = " << final_temperature
+        << " must be in (0, initial_temperature)";
+  } else if (num_chains < 1) {
+    err << "CompressRunOptions.num_chains = " << num_chains << " must be >= 1";
+  } else {
+    return Status::Ok();
+  }
+  return InvalidArgument(err.str());
+}
+
+StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunOptions& options,
+                                        ParallelExecutor& executor,
+                                        const TemperingCallback& callback,
+                                        RunSummary* summary) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
+  if (image.cols > 65535 || image.rows > 65535) {
+    return InvalidArgument("dpp compression takes images up to 65535 pixels a side (the .dpp "
+                           "format's limit): downscale or tile the image");
+  }
+  auto problem = std::make_shared<CompressionProblem>(image, options.model);
+  CompressionModel start(problem);
+  const int cap = options.model.max_points;
+  const bool greedy = options.greedy_start && cap > 0;
+  if (greedy) {
+    // Rounds of half the current size: each round's errors reflect the
+    // points already placed. The spacing keeps one round's points from
+    // crowding one edge.
+    const double spacing = 0.5 * std::sqrt(double(image.cols) * image.rows / cap);
+    while (start.num_points() < cap) {
+      const int before = start.num_points();
+      start.InsertAtLargestErrors(std::max(8, before / 2), spacing, /*tested=*/false);
+      if (start.num_points() == before) break;
+    }
+  }
+  std::vector<CompressionModel> replicas(options.num_chains, start);
+  AnnealOptions anneal;
+  anneal.proposals = options.proposals;
+  // From a greedy start the chain refines: hotter than this, it first
+  // undoes the placement (measured on 512 x 512 clipart and Kodak at 1000
+  // points: SSIM 0.9926 / 0.355 from 1e-5, 0.9936 / 0.352 from 1e-6, in 30 %
+  // less time).
+  anneal.initial_temperature = greedy ? std::min(options.initial_temperature,
+                                                 options.refine_initial_temperature)
+                                      : options.initial_temperature;
+  anneal.final_temperature = options.final_temperature;
+  anneal.num_chains = options.num_chains;
+  anneal.seed = options.seed;
+  anneal.image_id = options.image_id;
+  auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor, callback);
+  if (summary) *summary = run.summary;
+  // The chain moves one colour at a time around its local optimum; the
+  // joint optimum for the final geometry is never worse.
+  CompressionModel best(problem);
+  best.Restore(run.best_state);
+  best.SnapToGrid(options.model.position_step_px);
+  best.RefitColors();
+  const CompressionModel::Snapshot refit = best.Save();
+  CompressedImage out;
+  out.width = image.cols;
+  out.height = image.rows;
+  out.points = refit.points;
+  out.colors = refit.colors;
+  return out;
+}
+
+cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale) {
+  CHECK(channels == 1 || channels == 3);
+  const int w = std::max(1, static_cast<int>(std::lround(image.width * scale)));
+  const int h = std::max(1, static_cast<int>(std::lround(image.height * scale)));
+  Delaunay dt;
+  for (size_t i = 0; i < image.points.size(); ++i) {
+    VertexHandle v = dt.insert(Point(image.points[i][0] * scale, image.points[i][1] * scale));
+    v->info().color = image.colors[i];
+  }
+  cv::Mat out(h, w, CV_MAKETYPE(CV_8U, channels), cv::Scalar::all(0));
+  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
+    const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
+                &p2 = f->vertex(2)->point();
+    const Affine bary = Barycentric(p0, p1, p2);
+    if (!bary.valid) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
+    const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max({p0.x(), p1.x(), p2.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
+    const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max({p0.y(), p1.y(), p2.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      uint8_t* row = out.ptr<uint8_t>(y);
+      for (int x = x0; x <= x1; ++x) {
+        const double px = x + 0.5, py = y + 0.5;
+        double l[3];
+        bool inside = true;
+        for (int k = 0; k < 3; ++k) {
+          l[k] = bary.a[k] + bary.b[k] * px + bary.c[k] * py;
+          inside = inside && l[k] >= -1e-9;
+        }
+        if (!inside) continue;
+        for (int ch = 0; ch < channels; ++ch) {
+          double v = 0;
+          for (int k = 0; k < 3; ++k) v += l[k] * f->vertex(k)->info().color[ch];
+          row[x * channels + ch] = cv::saturate_cast<uint8_t>(255 * v);
+        }
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<std::array<int, 3>> TriangulatePoints(const CompressedImage& image) {
+  Delaunay dt;
+  for (size_t i = 0; i < image.points.size(); ++i) {
+    // insert() of a position already there returns its vertex: the later
+    // index wins, as the later colour does in RenderPoints.
+    VertexHandle v = dt.insert(Point(image.points[i][0], image.points[i][1]));
+    v->info().index = static_cast<int>(i);
+  }
+  std::vector<std::array<int, 3>> triangles;
+  triangles.reserve(dt.number_of_faces());
+  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
+    triangles.push_back(
+        {f->vertex(0)->info().index, f->vertex(1)->info().index, f->vertex(2)->info().index});
+  }
+  return triangles;
+}
+
+}  // namespace parsimony::models::dpp

@@ -1,0 +1,313 @@
+// The deterministic steps around the compression chain (thesis 6.3.4 sets
+// none of them; docs/dpp.md measures each): the joint least-squares colour
+// refit, insertion at the largest errors, removal of the cheapest points,
+// snapping to the format's grid, and resizing a result to a point count.
+// They place and size a configuration for a point or byte target; the
+// annealing explores from there.
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <unordered_map>
+
+#include <Eigen/Sparse>
+#include <opencv2/imgproc.hpp>
+
+#include "models/dpp/compression.h"
+#include "models/dpp/process.h"
+#include "models/dpp/triangle_moments.h"
+
+namespace parsimony::models::dpp {
+
+using internal::Affine;
+using internal::Barycentric;
+using internal::Cross;
+using internal::Data;
+using internal::PointInPolygon;
+using internal::TriangleError;
+
+
+std::vector<VertexHandle> CompressionModel::AllVertices() const {
+  std::vector<VertexHandle> all;
+  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
+    if (v->info().index < 0) all.push_back(v);
+  }
+  all.insert(all.end(), points_.begin(), points_.end());
+  return all;
+}
+
+void CompressionModel::RefitColors() {
+  const std::vector<VertexHandle> all = AllVertices();
+  const int n = static_cast<int>(all.size());
+  const int channels = problem_->channels;
+  std::unordered_map<const void*, int> id;
+  for (int i = 0; i < n; ++i) id[&*all[i]] = i;
+  std::vector<Eigen::Triplet<double>> triplets;
+  Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, channels);
+  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
+    const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
+                &p2 = f->vertex(2)->point();
+    const Affine bary = Barycentric(p0, p1, p2);
+    if (!bary.valid) continue;
+    const PixelSums s = problem_->stats.Triangle(Vec2(p0.x(), p0.y()), Vec2(p1.x(), p1.y()),
+                                                 Vec2(p2.x(), p2.y()));
+    if (s.count == 0) continue;
+    int ids[3];
+    for (int k = 0; k < 3; ++k) ids[k] = id.at(&*f->vertex(k));
+    for (int k = 0; k < 3; ++k) {
+      for (int l = 0; l < 3; ++l) triplets.emplace_back(ids[k], ids[l], Cross(bary, s, k, l));
+      for (int ch = 0; ch < channels; ++ch) b(ids[k], ch) += Data(bary, s, k, ch);
+    }
+  }
+  Eigen::SparseMatrix<double> a(n, n);
+  a.setFromTriplets(triplets.begin(), triplets.end());
+  // A vertex whose star holds no pixel centre has an empty row: it keeps its
+  // colour. A faint pull toward the current colours keeps the system
+  // definite when a few vertices are nearly uncovered.
+  double mean_diagonal = 0;
+  for (int i = 0; i < n; ++i) mean_diagonal += a.coeff(i, i);
+  mean_diagonal = std::max(mean_diagonal / std::max(1, n), 1e-12);
+  for (int i = 0; i < n; ++i) {
+    const double pull = a.coeff(i, i) <= 1e-12 ? 1.0 : 1e-9 * mean_diagonal;
+    a.coeffRef(i, i) += pull;
+    for (int ch = 0; ch < channels; ++ch) b(i, ch) += pull * all[i]->info().color[ch];
+  }
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(a);
+  if (solver.info() != Eigen::Success) return;
+  const Eigen::MatrixXd c = solver.solve(b);
+  if (solver.info() != Eigen::Success || !c.allFinite()) return;
+  for (int i = 0; i < n; ++i) {
+    for (int ch = 0; ch < channels; ++ch) all[i]->info().color[ch] = std::clamp(c(i, ch), 0.0, 1.0);
+  }
+  Rebuild(Save());
+
+}
+
+bool CompressionModel::TryInsert(const Point& at) {
+  Delaunay::Locate_type lt;
+  int li;
+  dt_.locate(at, lt, li);
+  if (lt == Delaunay::VERTEX) return false;
+  std::vector<FaceHandle> conflicts;
+  dt_.get_conflicts(at, std::back_inserter(conflicts));
+  std::vector<VertexHandle> patch;
+  for (FaceHandle f : conflicts) {
+    for (int k = 0; k < 3; ++k) patch.push_back(f->vertex(k));
+  }
+  const double before = PatchError(patch, false);
+  VertexHandle v = Insert(at, {0.5, 0.5, 0.5});
+  v->info().color = OptimalColor(v);
+  patch.push_back(v);
+  const double after = PatchError(patch, true);
+  // Strictly better by more than rounding: a point that changes nothing
+  // would spend bytes for nothing.
+  if (after < before - 1e-9 * (1 + before)) {
+    fidelity_sum_ += after - before;
+    energy_ = EnergyOf(fidelity_sum_, num_points());
+    return true;
+  }
+  const std::vector<VertexHandle> ring = Ring(v);
+  Remove(v);
+  PatchError(ring, true);
+  return false;
+}
+
+int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool tested) {
+  const int cap = problem_->options.max_points;
+  if (cap >= 0) count = std::min(count, cap - num_points());
+  if (count <= 0) return 0;
+  const int w = problem_->width, h = problem_->height, channels = problem_->channels;
+  const cv::Mat& unit = problem_->unit;
+  // The squared error of every pixel centre, from the triangle holding it.
+  std::vector<float> error(static_cast<size_t>(w) * h, 0.0f);
+  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
+    const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
+                &p2 = f->vertex(2)->point();
+    const Affine bary = Barycentric(p0, p1, p2);
+    if (!bary.valid) continue;
+    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
+    const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max({p0.x(), p1.x(), p2.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
+    const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max({p0.y(), p1.y(), p2.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      const float* row = unit.ptr<float>(y);
+      for (int x = x0; x <= x1; ++x) {
+        const double px = x + 0.5, py = y + 0.5;
+        double l[3];
+        bool inside = true;
+        for (int k = 0; k < 3; ++k) {
+          l[k] = bary.a[k] + bary.b[k] * px + bary.c[k] * py;
+          inside = inside && l[k] >= -1e-9;
+        }
+        if (!inside) continue;
+        double e = 0;
+        for (int ch = 0; ch < channels; ++ch) {
+          double v = 0;
+          for (int k = 0; k < 3; ++k) v += l[k] * f->vertex(k)->info().color[ch];
+          const double d = row[x * channels + ch] - v;
+          e += d * d;
+        }
+        error[static_cast<size_t>(y) * w + x] = static_cast<float>(e);
+      }
+    }
+  }
+  // Where a point pays is where the error is large over an area, not at one
+  // noisy pixel: the map is averaged over about the spacing first.
+  const double spacing = std::max(1.0, spacing_px);
+  cv::Mat map(h, w, CV_32F, error.data());
+  const int k = std::max(3, 2 * static_cast<int>(spacing / 2) + 1);
+  cv::boxFilter(map, map, -1, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  std::vector<int> order(error.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return error[a] != error[b] ? error[a] > error[b] : a < b;
+  });
+  // Chosen pixels on a grid of `spacing` cells: a candidate closer than
+  // `spacing` to a chosen one or to a vertex is skipped.
+  const int gw = static_cast<int>(std::ceil(w / spacing)) + 1;
+  const int gh = static_cast<int>(std::ceil(h / spacing)) + 1;
+  std::vector<std::vector<int>> grid(static_cast<size_t>(gw) * gh);
+  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
+    const int x = std::clamp(static_cast<int>(v->point().x()), 0, w - 1);
+    const int y = std::clamp(static_cast<int>(v->point().y()), 0, h - 1);
+    grid[static_cast<size_t>(y / spacing) * gw + static_cast<int>(x / spacing)].push_back(y * w + x);
+  }
+  int inserted = 0, tried = 0;
+  for (const int i : order) {
+    if (inserted >= count || tried > 4 * count + 100 || error[i] <= 0) break;
+    const int x = i % w, y = i / w;
+    const int gx = static_cast<int>(x / spacing), gy = static_cast<int>(y / spacing);
+    bool free = true;
+    for (int dy = -1; dy <= 1 && free; ++dy) {
+      for (int dx = -1; dx <= 1 && free; ++dx) {
+        const int cx = gx + dx, cy = gy + dy;
+        if (cx < 0 || cy < 0 || cx >= gw || cy >= gh) continue;
+        for (const int j : grid[static_cast<size_t>(cy) * gw + cx]) {
+          const double ddx = x - j % w, ddy = y - j / w;
+          if (ddx * ddx + ddy * ddy < spacing * spacing) free = false;
+        }
+      }
+    }
+    if (!free) continue;
+    ++tried;
+    const Point at(x + 0.5, y + 0.5);
+    if (tested) {
+      if (!TryInsert(at)) continue;
+    } else {
+      Delaunay::Locate_type lt;
+      int li;
+      dt_.locate(at, lt, li);
+      if (lt == Delaunay::VERTEX) continue;
+      std::array<double, 3> color{};
+      const float* px = unit.ptr<float>(y) + x * channels;
+      for (int ch = 0; ch < channels; ++ch) color[ch] = px[ch];
+      Insert(at, color);
+    }
+    grid[static_cast<size_t>(gy) * gw + gx].push_back(i);
+    ++inserted;
+  }
+  if (inserted > 0) RefitColors();
+  return inserted;
+}
+
+void CompressionModel::RemoveCheapest(int count) {
+  const int channels = problem_->channels;
+  while (count > 0 && num_points() > 0) {
+    // What removing each point costs: its star's error against the error of
+    // the hole re-triangulated, which is the Delaunay triangulation of the
+    // ring (the faces inside the star), colours unchanged. Nothing moves.
+    std::vector<std::pair<double, int>> costs;
+    costs.reserve(points_.size());
+    for (int i = 0; i < num_points(); ++i) {
+      const VertexHandle v = points_[i];
+      double before = 0;
+      auto f = dt_.incident_faces(v), done = f;
+      do {
+        if (!dt_.is_infinite(f)) before += f->info().energy;
+      } while (++f != done);
+      const std::vector<VertexHandle> ring = Ring(v);
+      Delaunay hole;
+      for (const VertexHandle& u : ring) hole.insert(u->point())->info().color = u->info().color;
+      std::vector<Vec2> polygon;
+      for (const VertexHandle& u : ring) polygon.emplace_back(u->point().x(), u->point().y());
+      double after = 0;
+      for (auto g = hole.finite_faces_begin(); g != hole.finite_faces_end(); ++g) {
+        const Point &a = g->vertex(0)->point(), &b = g->vertex(1)->point(),
+                    &c = g->vertex(2)->point();
+        const Vec2 centroid((a.x() + b.x() + c.x()) / 3, (a.y() + b.y() + c.y()) / 3);
+        if (!PointInPolygon(polygon, centroid)) continue;
+        after += TriangleError(problem_->stats, channels, {a, b, c},
+                               {&g->vertex(0)->info().color, &g->vertex(1)->info().color,
+                                &g->vertex(2)->info().color});
+      }
+      costs.emplace_back(after - before, i);
+    }
+    std::sort(costs.begin(), costs.end());
+    // No two neighbours in one round: each cost assumed the others stay.
+    std::set<const void*> blocked;
+    std::vector<VertexHandle> remove;
+    const int round = std::max(1, std::min(count, (num_points() + 3) / 4));
+    for (const auto& [cost, i] : costs) {
+      if (static_cast<int>(remove.size()) >= round) break;
+      const VertexHandle v = points_[i];
+      if (blocked.count(&*v)) continue;
+      remove.push_back(v);
+      blocked.insert(&*v);
+      for (const VertexHandle& u : Ring(v)) blocked.insert(&*u);
+    }
+    for (const VertexHandle& v : remove) Remove(v);
+    count -= static_cast<int>(remove.size());
+    RefitColors();
+  }
+}
+
+void CompressionModel::SnapToGrid(double step_px) {
+  if (!(step_px > 0)) return;
+  Snapshot s = Save();
+  Snapshot snapped;
+  std::set<std::pair<double, double>> seen;
+  for (size_t i = 0; i < s.points.size(); ++i) {
+    double x = s.points[i][0], y = s.points[i][1];
+    if (i >= 4) {
+      x = std::clamp(std::round(x / step_px) * step_px, 0.0, double(problem_->width));
+      y = std::clamp(std::round(y / step_px) * step_px, 0.0, double(problem_->height));
+    }
+    if (!seen.insert({x, y}).second) continue;
+    snapped.points.push_back({x, y});
+    snapped.colors.push_back(s.colors[i]);
+  }
+  Rebuild(snapped);
+}
+
+StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedImage& points,
+                                         int target, const CompressionOptions& options) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
+  if (points.width != image.cols || points.height != image.rows || points.points.size() < 4 ||
+      points.colors.size() != points.points.size()) {
+    return InvalidArgument("ResizePointSet: the points are not a compression of this image");
+  }
+  CompressionOptions o = options;
+  o.max_points = std::max(0, target);
+  auto problem = std::make_shared<CompressionProblem>(image, o);
+  CompressionModel model(problem);
+  model.Restore({points.points, points.colors});
+  const double spacing = 0.5 * std::sqrt(double(image.cols) * image.rows / std::max(1, target));
+  while (model.num_points() < target) {
+    const int before = model.num_points();
+    model.InsertAtLargestErrors(std::max(8, std::min(target - before, before / 2)), spacing,
+                                /*tested=*/true);
+    if (model.num_points() == before) break;
+  }
+  if (model.num_points() > target) model.RemoveCheapest(model.num_points() - target);
+  model.SnapToGrid(o.position_step_px);
+  model.RefitColors();
+  const CompressionModel::Snapshot s = model.Save();
+  CompressedImage out;
+  out.width = image.cols;
+  out.height = image.rows;
+  out.points = s.points;
+  out.colors = s.colors;
+  return out;
+}
+
+}  // namespace parsimony::models::dpp
