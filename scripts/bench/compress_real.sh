@@ -22,9 +22,11 @@ for tool in cjpeg cwebp avifenc opj_compress; do
     libjpeg-turbo-progs webp libavif-bin libopenjp2-tools python3-numpy python3-skimage \
     >/dev/null; break; }
 done
-BIN=build/scheduler/parsimony
 PY=/usr/bin/python3
 mkdir -p "$OUT/img"
+# A copy, so that a rebuild while this runs (an hour) cannot break it.
+cp build/scheduler/parsimony "$OUT/parsimony"
+BIN=$OUT/parsimony
 ROWS=$OUT/rows.tsv
 : > "$ROWS"
 for class in $CLASSES; do
