@@ -5,10 +5,11 @@ add_library(parsimony_scheduler STATIC
   flags.cc
   parallel.cc
   progress.cc
+  tiles.cc
 )
 add_library(parsimony::scheduler ALIAS parsimony_scheduler)
 target_link_libraries(parsimony_scheduler PUBLIC
-  parsimony::engine parsimony::io OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json)
+  parsimony::engine parsimony::io OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 # The CLI wires models to command names; only it links parsimony::models.
 add_library(parsimony_cli STATIC
@@ -19,6 +20,7 @@ add_library(parsimony_cli STATIC
   dpp_contour_command.cc
   dpp_lines_command.cc
   dpp_sketch_command.cc
+  dpp_tiled.cc
   sketch_command.cc
 )
 target_link_libraries(parsimony_cli PUBLIC parsimony::scheduler parsimony::models)

@@ -18,7 +18,9 @@
 #include "io/image.h"
 #include "io/svg.h"
 #include "models/dpp/compression.h"
+#include "scheduler/dpp_tiled.h"
 #include "scheduler/parallel.h"
+#include "scheduler/tiles.h"
 
 namespace parsimony::scheduler {
 namespace {
@@ -93,6 +95,10 @@ class DppCompressCommand final : public Command {
                  "CompressionOptions.max_points");
     flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "CompressRunOptions.num_chains");
+    flags.AddInt("tile", &tiles_.tile_px,
+                 "images wider or taller than this (px) are compressed in tiles of about this "
+                 "side, concurrently, with seams re-annealed",
+                 Bounds::Closed(64, 65535), "TileOptions.tile_px");
   }
   Status CheckOptions() const override {
     if (!bytes_text_.empty()) {
@@ -140,6 +146,11 @@ class DppCompressCommand final : public Command {
       ctx.progress->Update("dpp compress: " + ctx.input, p.proposals, p.best_energy);
       return true;
     };
+    const bool tiled = image->pixels.cols > tiles_.tile_px || image->pixels.rows > tiles_.tile_px;
+    if (tiled) {
+      ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
+      return RunTiled(ctx, image->pixels, gray, budget, o, executor);
+    }
     StatusOr<dpp::CompressedImage> points =
         dpp::CompressImage(image->pixels, o, executor, callback, &summary);
     if (!points.ok()) return points.status();
@@ -173,6 +184,59 @@ class DppCompressCommand final : public Command {
   }
 
  private:
+  // Tiles (scheduler/dpp_tiled.h). A byte budget is met by rerunning with
+  // the total point count corrected from the measured size (at most three
+  // runs): resizing the merged set would need the whole image's statistics
+  // in memory, which is what tiles avoid.
+  StatusOr<nlohmann::json> RunTiled(const JobContext& ctx, const cv::Mat& image, bool gray,
+                                    int64_t budget, const dpp::CompressRunOptions& o,
+                                    ParallelExecutor& executor) const {
+    TiledCompressionOptions t;
+    t.run = o;
+    t.run.model.max_points = -1;
+    t.tiles = tiles_;
+    t.total_points = o.model.max_points;
+    const int64_t fixed = io::EncodePointImage(CornersOnly(image)).size();
+    io::PointImage out;
+    std::string bytes;
+    int runs = 0;
+    for (; runs < 3; ++runs) {
+      StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
+      if (!points.ok()) return points.status();
+      out = ToPointImage(*points, gray);
+      bytes = io::EncodePointImage(out);
+      const int64_t size = static_cast<int64_t>(bytes.size());
+      if (budget <= 0 || (size <= budget && size >= std::ceil(0.9 * budget))) break;
+      const double per_point =
+          std::max(0.5, double(size - fixed) / std::max<size_t>(1, out.points.size() - 4));
+      const int next = PointsFor(0.95 * budget, fixed, per_point);
+      if (size < budget && next <= t.total_points) break;  // the image needs no more
+      t.total_points = next;
+    }
+    if (budget > 0 && static_cast<int64_t>(bytes.size()) > budget) {
+      return Internal("the tiled file has " + std::to_string(bytes.size()) + " bytes, more than "
+                      "--bytes " + std::to_string(budget) + " after 3 runs; give a larger --bytes");
+    }
+    if (budget > 0 && static_cast<double>(bytes.size()) < 0.9 * budget) {
+      std::fprintf(stderr,
+                   "parsimony: warning: %s: %zu bytes of --bytes %lld: the image needs no more\n",
+                   ctx.input.c_str(), bytes.size(), static_cast<long long>(budget));
+    }
+    if (!ctx.output.empty()) PARSIMONY_RETURN_IF_ERROR(io::WritePointImage(ctx.output, out));
+    const int tiles = static_cast<int>(SplitIntoTiles(image.cols, image.rows, tiles_).size());
+    nlohmann::json result{
+        {"brief", ctx.input + ": " + std::to_string(out.points.size()) + " points, " +
+                      std::to_string(bytes.size()) + " bytes, " + std::to_string(tiles) +
+                      " tiles"},
+        {"points", out.points.size()},
+        {"bytes", bytes.size()},
+        {"bits_per_pixel", 8.0 * bytes.size() / (double(image.cols) * image.rows)},
+        {"tiles", tiles},
+        {"runs", runs + 1}};
+    if (budget > 0) result["budget_bytes"] = budget;
+    return result;
+  }
+
   // A start for the point count of a byte budget; FitToBudget corrects it
   // from the sizes it measures.
   static constexpr double kStartBytesPerPoint = 3.5;
@@ -232,6 +296,7 @@ class DppCompressCommand final : public Command {
   }
 
   dpp::CompressRunOptions options_;
+  TileOptions tiles_;
   int points_ = -1;
   std::string bytes_text_;
   const FlagParser* flags_ = nullptr;

@@ -88,7 +88,8 @@ CompressionProblem::CompressionProblem(const cv::Mat& image, const CompressionOp
       height(image.rows),
       channels(image.channels()),
       unit(UnitImage(image)),
-      stats(unit) {
+      stats(unit),
+      free_region(0, 0, image.cols, image.rows) {
   const std::vector<double> w = GradientWeights(unit);
   births = AliasTable(w);
   pixel_probability.resize(w.size());
@@ -321,6 +322,10 @@ Proposal CompressionModel::ProposeBirth(Rng& rng) {
   const double ux = rng.Uniform();
   const double uy = rng.Uniform();
   const Point at(pixel % w + ux, pixel / w + uy);
+  if (!problem_->IsFree(at.x(), at.y())) {
+    p.feasible = false;
+    return p;
+  }
   Delaunay::Locate_type lt;
   int li;
   dt_.locate(at, lt, li);
@@ -363,6 +368,10 @@ Proposal CompressionModel::ProposeDeath(Rng& rng) {
   }
   VertexHandle v = points_[rng.UniformInt(uint64_t(n))];
   const Point at = v->point();
+  if (!problem_->IsFree(at.x(), at.y())) {
+    p.feasible = false;
+    return p;
+  }
   const std::array<double, 3> color = v->info().color;
   const std::array<double, 3> mean = OptimalColor(v);  // what a birth here would draw around
   std::vector<VertexHandle> patch = Star(v);
@@ -398,7 +407,8 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   const double r = problem_->options.relocation_radius_px * std::sqrt(rng.Uniform());
   const double t = rng.Uniform(0, 2 * M_PI);
   const Point to(from.x() + r * std::cos(t), from.y() + r * std::sin(t));
-  if (to.x() <= 0 || to.y() <= 0 || to.x() >= problem_->width || to.y() >= problem_->height) {
+  if (to.x() <= 0 || to.y() <= 0 || to.x() >= problem_->width || to.y() >= problem_->height ||
+      !problem_->IsFree(from.x(), from.y()) || !problem_->IsFree(to.x(), to.y())) {
     p.feasible = false;
     return p;
   }
@@ -468,6 +478,10 @@ Proposal CompressionModel::ProposeColor(Rng& rng) {
         break;
       }
     }
+  }
+  if (problem_->has_fixed && (pick >= n || !problem_->IsFree(v->point().x(), v->point().y()))) {
+    p.feasible = false;
+    return p;
   }
   const std::array<double, 3> mean = OptimalColor(v);  // independent of v's own color
   const std::array<double, 3> old = v->info().color;

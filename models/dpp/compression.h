@@ -72,6 +72,16 @@ struct CompressionProblem {
   ImageStats stats;            // of `unit`
   AliasTable births;           // pixels, weighted by gradient magnitude
   std::vector<double> pixel_probability;
+  // Points outside this rectangle (px, half-open) are fixed: no move
+  // changes them, nor their colours, nor the corners' (RefineRegion, the
+  // seams between tiles). By default the whole image, and only positions
+  // are bounded (corners' colours move too).
+  cv::Rect2d free_region;
+  bool has_fixed = false;
+  bool IsFree(double x, double y) const {
+    return x >= free_region.x && y >= free_region.y && x < free_region.br().x &&
+           y < free_region.br().y;
+  }
 };
 
 class CompressionModel {
@@ -204,6 +214,21 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
 // the point count. Deterministic.
 StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedImage& points,
                                          int target, const CompressionOptions& options);
+
+// The squared error (Σ over pixels and channels, [0, 1] units) left after
+// `points` points placed greedily (no annealing): how much an image, or a
+// tile of one, needs points. Deterministic.
+double ResidualError(const cv::Mat& image, int points);
+
+// Re-anneals the points of `points` (a compression of `image`, corners
+// first) that lie in `free_region`, every other point and every corner held
+// fixed, births only inside it, the point count at most what it is; then
+// snaps and refits the free points' colours. For the seams of tiled runs.
+// Deterministic for a seed.
+StatusOr<CompressedImage> RefineRegion(const cv::Mat& image, const CompressedImage& points,
+                                       const cv::Rect2d& free_region,
+                                       const CompressRunOptions& options,
+                                       ParallelExecutor& executor);
 
 // Renders colored points (re-triangulated) at `scale` × the image size,
 // as CV_8UC1 or CV_8UC3 (channels of the colors: 1 or 3).

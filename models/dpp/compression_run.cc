@@ -87,6 +87,59 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   return out;
 }
 
+double ResidualError(const cv::Mat& image, int points) {
+  CompressionOptions o;
+  o.max_points = points;
+  auto problem = std::make_shared<CompressionProblem>(image, o);
+  CompressionModel model(problem);
+  const double spacing = 0.5 * std::sqrt(double(image.cols) * image.rows / std::max(1, points));
+  while (model.num_points() < points) {
+    const int before = model.num_points();
+    model.InsertAtLargestErrors(std::max(8, before / 2), spacing, /*tested=*/false);
+    if (model.num_points() == before) break;
+  }
+  return model.Mse() * image.cols * image.rows * problem->channels;
+}
+
+StatusOr<CompressedImage> RefineRegion(const cv::Mat& image, const CompressedImage& points,
+                                       const cv::Rect2d& free_region,
+                                       const CompressRunOptions& options,
+                                       ParallelExecutor& executor) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
+  if (points.width != image.cols || points.height != image.rows || points.points.size() < 4) {
+    return InvalidArgument("RefineRegion: the points are not a compression of this image");
+  }
+  CompressionOptions o = options.model;
+  o.max_points = static_cast<int>(points.points.size()) - 4;
+  auto problem = std::make_shared<CompressionProblem>(image, o);
+  problem->free_region = free_region;
+  problem->has_fixed = true;
+  CompressionModel start(problem);
+  start.Restore({points.points, points.colors});
+  std::vector<CompressionModel> replicas(options.num_chains, start);
+  AnnealOptions anneal;
+  anneal.proposals = options.proposals;
+  anneal.initial_temperature =
+      std::min(options.initial_temperature, options.refine_initial_temperature);
+  anneal.final_temperature = options.final_temperature;
+  anneal.num_chains = options.num_chains;
+  anneal.seed = options.seed;
+  anneal.image_id = options.image_id;
+  auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor);
+  CompressionModel best(problem);
+  best.Restore(run.best_state);
+  best.SnapToGrid(o.position_step_px);
+  best.RefitColors();
+  const CompressionModel::Snapshot refit = best.Save();
+  CompressedImage out;
+  out.width = image.cols;
+  out.height = image.rows;
+  out.points = refit.points;
+  out.colors = refit.colors;
+  return out;
+}
+
 cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale) {
   CHECK(channels == 1 || channels == 3);
   const int w = std::max(1, static_cast<int>(std::lround(image.width * scale)));

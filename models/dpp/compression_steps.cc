@@ -66,7 +66,36 @@ void CompressionModel::RefitColors() {
   double mean_diagonal = 0;
   for (int i = 0; i < n; ++i) mean_diagonal += a.coeff(i, i);
   mean_diagonal = std::max(mean_diagonal / std::max(1, n), 1e-12);
+  // Fixed vertices (RefineRegion) keep their colours: their rows become
+  // c_i = current, their columns move to the right-hand side.
+  std::vector<char> fixed(n, 0);
+  if (problem_->has_fixed) {
+    for (int i = 0; i < n; ++i) {
+      const Point& q = all[i]->point();
+      fixed[i] = all[i]->info().index < 0 || !problem_->IsFree(q.x(), q.y());
+    }
+    Eigen::SparseMatrix<double> free_part(n, n);
+    std::vector<Eigen::Triplet<double>> kept;
+    for (const auto& t : triplets) {
+      if (fixed[t.row()]) continue;
+      if (fixed[t.col()]) {
+        for (int ch = 0; ch < channels; ++ch) {
+          b(t.row(), ch) -= t.value() * all[t.col()]->info().color[ch];
+        }
+        continue;
+      }
+      kept.push_back(t);
+    }
+    for (int i = 0; i < n; ++i) {
+      if (!fixed[i]) continue;
+      kept.emplace_back(i, i, 1.0);
+      for (int ch = 0; ch < channels; ++ch) b(i, ch) = all[i]->info().color[ch];
+    }
+    a.setZero();
+    a.setFromTriplets(kept.begin(), kept.end());
+  }
   for (int i = 0; i < n; ++i) {
+    if (fixed[i]) continue;
     const double pull = a.coeff(i, i) <= 1e-12 ? 1.0 : 1e-9 * mean_diagonal;
     a.coeffRef(i, i) += pull;
     for (int ch = 0; ch < channels; ++ch) b(i, ch) += pull * all[i]->info().color[ch];

@@ -24,3 +24,7 @@ endif()
 # dpp compress --bytes: the window and quality growing with the budget.
 parsimony_add_test(NAME rate_control_test SOURCE rate_control_test.cc LABEL quality TIMEOUT 600)
 add_dependencies(rate_control_test parsimony)
+# Tiles: the facility (unit) and tiled dpp compress against untiled (quality).
+parsimony_add_test(NAME tiles_test SOURCE tiles_test.cc LABEL quality TIMEOUT 600
+                   LIBS parsimony::scheduler)
+add_dependencies(tiles_test parsimony)

@@ -1,0 +1,194 @@
+#include "scheduler/dpp_tiled.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "engine/rng.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace dpp = models::dpp;
+
+// A stream key per tile and pass, from the image's: tiles are keyed by
+// index, never by the thread that runs them.
+uint64_t TileImageId(uint64_t image_id, int pass, int index) {
+  return SplitMix64(image_id ^ SplitMix64((uint64_t(pass) << 32) | uint32_t(index)));
+}
+
+dpp::CompressedImage Crop(const dpp::CompressedImage& global, const cv::Rect& rect) {
+  dpp::CompressedImage out;
+  out.width = rect.width;
+  out.height = rect.height;
+  const double w = rect.width, h = rect.height;
+  out.points = {{0, 0}, {w, 0}, {0, h}, {w, h}};
+  out.colors.assign(4, {0.5, 0.5, 0.5});
+  // Crop corners take the colour of the nearest point: they touch only
+  // triangles of the fixed margin, whose error is constant in the pass.
+  std::vector<double> best(4, 1e300);
+  for (size_t i = 0; i < global.points.size(); ++i) {
+    const double x = global.points[i][0] - rect.x, y = global.points[i][1] - rect.y;
+    for (int k = 0; k < 4; ++k) {
+      const double d = std::hypot(x - out.points[k][0], y - out.points[k][1]);
+      if (d < best[k]) {
+        best[k] = d;
+        out.colors[k] = global.colors[i];
+      }
+    }
+    if (i < 4 || x <= 0 || y <= 0 || x >= w || y >= h) continue;
+    out.points.push_back({x, y});
+    out.colors.push_back(global.colors[i]);
+  }
+  return out;
+}
+
+bool Inside(const std::array<double, 2>& p, const cv::Rect2d& r) {
+  return p[0] >= r.x && p[1] >= r.y && p[0] < r.br().x && p[1] < r.br().y;
+}
+
+}  // namespace
+
+StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
+                                             const TiledCompressionOptions& options,
+                                             ParallelExecutor& executor) {
+  PARSIMONY_RETURN_IF_ERROR(options.tiles.Check());
+  PARSIMONY_RETURN_IF_ERROR(options.run.Check());
+  const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, options.tiles);
+  SerialExecutor serial;
+  if (tiles.size() == 1) {
+    dpp::CompressRunOptions o = options.run;
+    if (options.total_points >= 0) o.model.max_points = options.total_points;
+    return dpp::CompressImage(image, o, executor);
+  }
+
+  // Shares of the points: by each tile's residual error after a coarse fit,
+  // scaled to its core (the padded crop is what the tile's model sees).
+  std::vector<int> caps(tiles.size(), -1);
+  if (options.total_points >= 0) {
+    StatusOr<std::vector<double>> need = RunTiles<double>(
+        tiles, executor, [&](const Tile& t) -> StatusOr<double> {
+          const double e = dpp::ResidualError(image(t.padded), 32);
+          return e * t.core.area() / t.padded.area();
+        });
+    if (!need.ok()) return need.status();
+    double total = 0;
+    for (double n : *need) total += n;
+    for (size_t i = 0; i < tiles.size(); ++i) {
+      const double share = total > 0 ? (*need)[i] / total : 1.0 / tiles.size();
+      const double core_points = options.total_points * share;
+      caps[i] = static_cast<int>(
+          std::lround(core_points * tiles[i].padded.area() / tiles[i].core.area()));
+    }
+  }
+
+  StatusOr<std::vector<dpp::CompressedImage>> parts = RunTiles<dpp::CompressedImage>(
+      tiles, executor, [&](const Tile& t) -> StatusOr<dpp::CompressedImage> {
+        dpp::CompressRunOptions o = options.run;
+        o.model.max_points = caps[t.index];
+        o.image_id = TileImageId(options.run.image_id, 0, t.index);
+        if (caps[t.index] >= 0) {
+          o.proposals = std::max<int64_t>(
+              30000, options.run.proposals * caps[t.index] / std::max(1, options.total_points));
+        }
+        return dpp::CompressImage(image(t.padded), o, serial);
+      });
+  if (!parts.ok()) return parts.status();
+
+  // Merge: the image's corners (from the tiles that hold them), then every
+  // tile's points that fall in its core.
+  dpp::CompressedImage merged;
+  merged.width = image.cols;
+  merged.height = image.rows;
+  const double w = image.cols, h = image.rows;
+  merged.points = {{0, 0}, {w, 0}, {0, h}, {w, h}};
+  merged.colors.assign(4, {0.5, 0.5, 0.5});
+  for (const Tile& t : tiles) {
+    const dpp::CompressedImage& part = (*parts)[t.index];
+    for (size_t i = 0; i < part.points.size(); ++i) {
+      const double x = part.points[i][0] + t.padded.x, y = part.points[i][1] + t.padded.y;
+      if (i < 4) {
+        for (int k = 0; k < 4; ++k) {
+          if (merged.points[k][0] == x && merged.points[k][1] == y) merged.colors[k] = part.colors[i];
+        }
+        continue;
+      }
+      if (Inside({x, y}, cv::Rect2d(t.core))) {
+        merged.points.push_back({x, y});
+        merged.colors.push_back(part.colors[i]);
+      }
+    }
+  }
+
+  // Seams: vertical borders first, then horizontal ones (which cross them),
+  // each pass's bands disjoint and run concurrently.
+  int columns = 0, rows = 0;
+  for (const Tile& t : tiles) {
+    columns = std::max(columns, t.column + 1);
+    rows = std::max(rows, t.row + 1);
+  }
+  const int band = options.seam_px, margin = options.seam_px;
+  for (int pass = 1; pass <= 2; ++pass) {
+    std::vector<Tile> bands;
+    std::vector<cv::Rect2d> free;
+    for (const Tile& t : tiles) {
+      const bool vertical = pass == 1;
+      if (vertical ? (t.row != 0 || t.column == 0) : (t.column != 0 || t.row == 0)) continue;
+      const int cut = vertical ? t.core.x : t.core.y;
+      Tile b;
+      b.index = static_cast<int>(bands.size());
+      const cv::Rect image_rect(0, 0, image.cols, image.rows);
+      if (vertical) {
+        b.padded = cv::Rect(cut - band - margin, 0, 2 * (band + margin), image.rows) & image_rect;
+        free.emplace_back(cut - band - b.padded.x, 0, 2 * band, b.padded.height);
+      } else {
+        b.padded = cv::Rect(0, cut - band - margin, image.cols, 2 * (band + margin)) & image_rect;
+        free.emplace_back(0, cut - band - b.padded.y, b.padded.width, 2 * band);
+      }
+      b.core = b.padded;
+      bands.push_back(b);
+    }
+    if (bands.empty()) continue;
+    StatusOr<std::vector<dpp::CompressedImage>> refined = RunTiles<dpp::CompressedImage>(
+        bands, executor, [&](const Tile& b) -> StatusOr<dpp::CompressedImage> {
+          const dpp::CompressedImage crop = Crop(merged, b.padded);
+          int free_points = 0;
+          for (size_t i = 4; i < crop.points.size(); ++i) free_points += Inside(crop.points[i], free[b.index]);
+          dpp::CompressRunOptions o = options.run;
+          o.image_id = TileImageId(options.run.image_id, pass, b.index);
+          o.proposals = std::max<int64_t>(
+              5000, int64_t{options.seam_proposals_per_point} * std::max(1, free_points));
+          return dpp::RefineRegion(image(b.padded), crop, free[b.index], o, serial);
+        });
+    if (!refined.ok()) return refined.status();
+    // Points of each band's free region replace the merged ones there.
+    dpp::CompressedImage next;
+    next.width = merged.width;
+    next.height = merged.height;
+    auto in_any_band = [&](const std::array<double, 2>& p) {
+      for (const Tile& b : bands) {
+        const cv::Rect2d f(free[b.index].x + b.padded.x, free[b.index].y + b.padded.y,
+                           free[b.index].width, free[b.index].height);
+        if (Inside(p, f)) return true;
+      }
+      return false;
+    };
+    for (size_t i = 0; i < merged.points.size(); ++i) {
+      if (i >= 4 && in_any_band(merged.points[i])) continue;
+      next.points.push_back(merged.points[i]);
+      next.colors.push_back(merged.colors[i]);
+    }
+    for (const Tile& b : bands) {
+      const dpp::CompressedImage& r = (*refined)[b.index];
+      for (size_t i = 4; i < r.points.size(); ++i) {
+        if (!Inside(r.points[i], free[b.index])) continue;
+        next.points.push_back({r.points[i][0] + b.padded.x, r.points[i][1] + b.padded.y});
+        next.colors.push_back(r.colors[i]);
+      }
+    }
+    merged = std::move(next);
+  }
+  return merged;
+}
+
+}  // namespace parsimony::scheduler

@@ -1,0 +1,38 @@
+// `dpp compress` on images larger than a tile: the image is split
+// (scheduler/tiles.h), every tile compressed concurrently as an independent
+// model with its own random stream and a share of the points in proportion
+// to its need, the points of each tile's core kept, then a seam pass
+// re-anneals a band along every tile border with the other points fixed.
+// The result is one global point set: the .dpp decoder is unchanged.
+#ifndef PARSIMONY_SCHEDULER_DPP_TILED_H_
+#define PARSIMONY_SCHEDULER_DPP_TILED_H_
+
+#include "engine/executor.h"
+#include "engine/status.h"
+#include "models/dpp/compression.h"
+#include "scheduler/tiles.h"
+
+namespace parsimony::scheduler {
+
+struct TiledCompressionOptions {
+  models::dpp::CompressRunOptions run;
+  TileOptions tiles;
+  // Points besides the corners, shared by the tiles in proportion to their
+  // residual error after a coarse greedy fit; -1: each tile by α alone.
+  int total_points = -1;
+  // Half-width in px of the band re-annealed along each tile border.
+  int seam_px = 32;
+  // Proposals of a seam band's annealing per free point (at least 5000).
+  int seam_proposals_per_point = 100;
+};
+
+// Tiled compression of `image`; `executor` runs the tiles (each tile's
+// chains run serially on its thread), so the result is the same for any
+// thread count. Also used for a single tile (then it is CompressImage).
+StatusOr<models::dpp::CompressedImage> CompressTiled(const cv::Mat& image,
+                                                     const TiledCompressionOptions& options,
+                                                     ParallelExecutor& executor);
+
+}  // namespace parsimony::scheduler
+
+#endif  // PARSIMONY_SCHEDULER_DPP_TILED_H_

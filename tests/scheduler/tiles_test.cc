@@ -1,0 +1,138 @@
+// The tiling facility (scheduler/tiles.h) and tiled `dpp compress`: cores
+// partition the image, results follow tile order for any thread count, and a
+// tiled compression matches an untiled one at the same bytes without seams.
+#include "scheduler/tiles.h"
+
+#include <sys/stat.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "engine/rng.h"
+#include "scheduler/parallel.h"
+#include "tests/io/temp_dir.h"
+#include "tests/scheduler/run_parsimony.h"
+#include "tests/support/metrics.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+TEST(TileOptionsTest, DefaultsAreValid) { EXPECT_TRUE(TileOptions().Check().ok()); }
+
+TEST(SplitIntoTilesTest, CoresPartitionTheImageAndPaddingHoldsThem) {
+  for (const auto& [w, h, tile] : std::vector<std::array<int, 3>>{
+           {1000, 700, 256}, {513, 1, 512}, {4096, 3072, 1024}, {100, 100, 1024}}) {
+    TileOptions o;
+    o.tile_px = tile;
+    o.overlap_px = std::min(32, tile / 2);
+    const std::vector<Tile> tiles = SplitIntoTiles(w, h, o);
+    cv::Mat count(h, w, CV_32S, cv::Scalar(0));
+    for (size_t i = 0; i < tiles.size(); ++i) {
+      const Tile& t = tiles[i];
+      EXPECT_EQ(t.index, static_cast<int>(i));
+      EXPECT_LE(t.core.width, tile);
+      EXPECT_LE(t.core.height, tile);
+      EXPECT_EQ(t.padded & t.core, t.core);
+      EXPECT_EQ(t.padded & cv::Rect(0, 0, w, h), t.padded);
+      count(t.core) += 1;
+    }
+    EXPECT_EQ(cv::countNonZero(count != 1), 0) << w << "x" << h;
+    EXPECT_EQ(tiles.size(), size_t((w + tile - 1) / tile) * ((h + tile - 1) / tile));
+  }
+}
+
+TEST(RunTilesTest, ResultsInTileOrderAndTheFirstFailureWins) {
+  TileOptions o;
+  o.tile_px = 64;
+  const std::vector<Tile> tiles = SplitIntoTiles(640, 640, o);
+  OpenMpExecutor executor(2);
+  auto ok = RunTiles<int>(tiles, executor, [](const Tile& t) -> StatusOr<int> { return t.index; });
+  ASSERT_TRUE(ok.ok());
+  for (size_t i = 0; i < ok->size(); ++i) EXPECT_EQ((*ok)[i], static_cast<int>(i));
+  auto bad = RunTiles<int>(tiles, executor, [](const Tile& t) -> StatusOr<int> {
+    if (t.index % 10 == 7) return InvalidArgument("tile " + std::to_string(t.index));
+    return t.index;
+  });
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message(), "tile 7");
+}
+
+// Smooth noise, a gradient and discs: detail everywhere.
+cv::Mat PhotoLike(int size, uint64_t seed) {
+  Rng rng(seed);
+  cv::Mat coarse(size / 32, size / 32, CV_32FC3), fine(size / 8, size / 8, CV_32FC3);
+  for (cv::Mat* m : {&coarse, &fine}) {
+    for (int y = 0; y < m->rows; ++y) {
+      for (int x = 0; x < m->cols; ++x) {
+        m->at<cv::Vec3f>(y, x) = cv::Vec3f(rng.Uniform(), rng.Uniform(), rng.Uniform());
+      }
+    }
+  }
+  cv::resize(coarse, coarse, cv::Size(size, size), 0, 0, cv::INTER_CUBIC);
+  cv::resize(fine, fine, cv::Size(size, size), 0, 0, cv::INTER_CUBIC);
+  cv::Mat img = 0.65 * coarse + 0.2 * fine;
+  for (int i = 0; i < 8; ++i) {
+    const cv::Point c(rng.Uniform(0.1, 0.9) * size, rng.Uniform(0.1, 0.9) * size);
+    cv::circle(img, c, static_cast<int>(rng.Uniform(0.03, 0.1) * size),
+               cv::Scalar(rng.Uniform(), rng.Uniform(), rng.Uniform()), -1, cv::LINE_AA);
+  }
+  cv::Mat out;
+  img.convertTo(out, CV_8UC3, 255);
+  return out;
+}
+
+long FileSize(const std::string& path) {
+  struct stat st;
+  return ::stat(path.c_str(), &st) == 0 ? st.st_size : -1;
+}
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// SSIM of the 16-px bands of columns (or rows) centred on `at`.
+double BandSsim(const cv::Mat& a, const cv::Mat& b, int at, bool columns) {
+  const cv::Rect r = columns ? cv::Rect(at - 8, 0, 16, a.rows) : cv::Rect(0, at - 8, a.cols, 16);
+  return testing::Ssim(a(r), b(r));
+}
+
+TEST(TiledCompressionTest, MatchesUntiledWithoutSeamsForAnyThreadCount) {
+  io::TempDir dir;
+  const std::string image = dir.File("photo.png");
+  const cv::Mat original = PhotoLike(640, 11);
+  cv::imwrite(image, original);
+  auto run = [&](const std::string& name, const std::string& args) {
+    const std::string dpp = dir.File(name + ".dpp"), png = dir.File(name + ".png");
+    const Outcome o = RunParsimony("dpp compress " + image + " -o " + dpp + " --bytes 12K " +
+                                   args + " --quiet");
+    EXPECT_EQ(o.code, 0) << o.err;
+    EXPECT_EQ(RunParsimony("dpp decompress " + dpp + " -o " + png + " --quiet").code, 0);
+    return cv::imread(png);
+  };
+  const cv::Mat untiled = run("untiled", "--threads 2");
+  const cv::Mat tiled = run("tiled", "--tile 320 --threads 2");
+  const cv::Mat tiled1 = run("tiled1", "--tile 320 --threads 1");
+  EXPECT_EQ(ReadBytes(dir.File("tiled.dpp")), ReadBytes(dir.File("tiled1.dpp")));
+  const long bytes_tiled = FileSize(dir.File("tiled.dpp"));
+  EXPECT_LE(bytes_tiled, 12 * 1024);
+  EXPECT_GE(bytes_tiled, static_cast<long>(0.9 * 12 * 1024));
+  const double ssim_untiled = testing::Ssim(original, untiled);
+  const double ssim_tiled = testing::Ssim(original, tiled);
+  // The border at 320 in both directions against bands inside the tiles.
+  const double seam = (BandSsim(original, tiled, 320, true) + BandSsim(original, tiled, 320, false)) / 2;
+  const double inner = (BandSsim(original, tiled, 160, true) + BandSsim(original, tiled, 480, true) +
+                        BandSsim(original, tiled, 160, false) + BandSsim(original, tiled, 480, false)) / 4;
+  std::printf("untiled SSIM %.4f (%ld B), tiled %.4f (%ld B); seam bands %.4f, inner bands %.4f\n",
+              ssim_untiled, FileSize(dir.File("untiled.dpp")), ssim_tiled, bytes_tiled, seam, inner);
+  EXPECT_GE(ssim_tiled, ssim_untiled - 0.01);
+  EXPECT_GE(seam, inner - 0.01);
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
