@@ -21,12 +21,19 @@ struct VertexMark {
   // Stable identity (DelaunayProcess keys its edge and face marks by it).
   uint32_t id = 0;
   std::array<double, 3> color{};  // channel values, [0, 1]
+  // Changes whenever the vertex is created, moved or recoloured (the
+  // compression model's face cache checks it).
+  uint64_t stamp = 0;
 };
 
 struct FaceMark {
   // Cached local energy of the face; NaN when it must be recomputed (CGAL
   // default-constructs the faces it creates).
   double energy = std::numeric_limits<double>::quiet_NaN();
+  // The compression model's check of `energy`: a hash of the face's three
+  // vertices and their stamps when it was computed (CGAL recycles face
+  // records, so a record's info may belong to a face long gone).
+  uint64_t signature = 0;
 };
 
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;

@@ -12,6 +12,7 @@
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 
+#include "engine/rng.h"
 #include "models/dpp/process.h"
 #include "models/dpp/triangle_moments.h"
 
@@ -139,12 +140,29 @@ double CompressionModel::EnergyOf(double fidelity_sum, int points) const {
   return (1 - o.alpha) * fidelity_sum / pixels + o.alpha * points / o.poisson;
 }
 
-double CompressionModel::PatchError(const std::vector<VertexHandle>& patch, bool recompute) {
-  // Every face touching the patch, once. CGAL reuses face objects when it
-  // re-triangulates (a split face keeps its info), so cached energies in
-  // the changed region cannot be trusted after a change: the caller sums
-  // the patch before (cached) and after (recomputed); faces of the patch
-  // outside the changed region count the same on both sides and cancel.
+uint64_t CompressionModel::Signature(FaceHandle f) const {
+  std::array<std::pair<uintptr_t, uint64_t>, 3> v;
+  for (int k = 0; k < 3; ++k) {
+    v[k] = {reinterpret_cast<uintptr_t>(&*f->vertex(k)), f->vertex(k)->info().stamp};
+  }
+  std::sort(v.begin(), v.end());
+  uint64_t h = 0x9e3779b97f4a7c15ULL;
+  for (const auto& [address, stamp] : v) h = SplitMix64(SplitMix64(h ^ address) ^ stamp);
+  return h;
+}
+
+double CompressionModel::CachedError(FaceHandle f) {
+  const uint64_t signature = Signature(f);
+  if (f->info().signature != signature) {
+    f->info().energy = FaceError(f);
+    f->info().signature = signature;
+  }
+  return f->info().energy;
+}
+
+double CompressionModel::PatchError(const std::vector<VertexHandle>& patch) {
+  // Every face touching the patch, once. Faces the change left alone count
+  // the same before and after and cancel; their caches stay valid.
   std::set<FaceHandle> faces;
   for (VertexHandle u : patch) {
     if (dt_.is_infinite(u)) continue;
@@ -154,10 +172,7 @@ double CompressionModel::PatchError(const std::vector<VertexHandle>& patch, bool
     } while (++f != done);
   }
   double sum = 0;
-  for (FaceHandle f : faces) {
-    if (recompute) f->info().energy = FaceError(f);
-    sum += f->info().energy;
-  }
+  for (FaceHandle f : faces) sum += CachedError(f);
   return sum;
 }
 
@@ -233,6 +248,7 @@ std::array<double, 3> CompressionModel::DrawColor(const std::array<double, 3>& m
 VertexHandle CompressionModel::Insert(const Point& p, const std::array<double, 3>& color) {
   VertexHandle v = dt_.insert(p);
   v->info().color = color;
+  Touch(v);
   v->info().index = static_cast<int>(points_.size());
   points_.push_back(v);
   return v;
@@ -255,6 +271,7 @@ void CompressionModel::Rebuild(const Snapshot& s) {
     if (i < 4) {
       VertexHandle v = dt_.insert(p);
       v->info().color = s.colors[i];
+      Touch(v);
       v->info().index = -1;
     } else {
       Insert(p, s.colors[i]);
@@ -262,8 +279,7 @@ void CompressionModel::Rebuild(const Snapshot& s) {
   }
   fidelity_sum_ = 0;
   for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
-    f->info().energy = FaceError(f);
-    fidelity_sum_ += f->info().energy;
+    fidelity_sum_ += CachedError(f);
   }
   energy_ = EnergyOf(fidelity_sum_, num_points());
 }
@@ -339,13 +355,14 @@ Proposal CompressionModel::ProposeBirth(Rng& rng) {
   for (FaceHandle f : conflicts) {
     for (int k = 0; k < 3; ++k) patch.push_back(f->vertex(k));
   }
-  const double before = PatchError(patch, false);
+  const double before = PatchError(patch);
   const int n = num_points();
   VertexHandle v = Insert(at, {0.5, 0.5, 0.5});
   const std::array<double, 3> mean = OptimalColor(v);
   v->info().color = DrawColor(mean, rng);
+  Touch(v);
   patch.push_back(v);
-  const double after = PatchError(patch, true);
+  const double after = PatchError(patch);
   fidelity_sum_ += after - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
   p.delta_energy = energy_ - undo_.energy;
@@ -375,10 +392,10 @@ Proposal CompressionModel::ProposeDeath(Rng& rng) {
   const std::array<double, 3> color = v->info().color;
   const std::array<double, 3> mean = OptimalColor(v);  // what a birth here would draw around
   std::vector<VertexHandle> patch = Star(v);
-  const double before = PatchError(patch, false);
+  const double before = PatchError(patch);
   patch.pop_back();
   Remove(v);
-  const double after = PatchError(patch, true);
+  const double after = PatchError(patch);
   fidelity_sum_ += after - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
   p.delta_energy = energy_ - undo_.energy;
@@ -424,7 +441,7 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   // faces of such an edge), unlike in DelaunayProcess, whose edge marks
   // would need drawing for the new edge.
   std::vector<VertexHandle> patch = Star(v);
-  const double before = PatchError(patch, false);
+  const double before = PatchError(patch);
   Delaunay::Locate_type lt;
   int li;
   dt_.locate(to, lt, li);
@@ -434,6 +451,7 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   }
   VertexHandle moved = dt_.move_if_no_collision(v, to);
   CHECK(moved == v);
+  Touch(v);
   std::set<VertexHandle> after;
   auto c2 = dt_.incident_vertices(v), done2 = c2;
   do {
@@ -441,17 +459,18 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   } while (++c2 != done2);
   if (after != ring) {
     dt_.move_if_no_collision(v, from);
+    Touch(v);
     // The same triangulation again, but flips may have recreated faces
     // around every vertex v touched on the way: recompute those.
     std::vector<VertexHandle> touched(after.begin(), after.end());
     touched.insert(touched.end(), patch.begin(), patch.end());
-    PatchError(touched, true);
+    PatchError(touched);
     fidelity_sum_ = undo_.fidelity;
     energy_ = undo_.energy;
     p.feasible = false;
     return p;
   }
-  const double added = PatchError(patch, true);
+  const double added = PatchError(patch);
   fidelity_sum_ += added - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
   p.delta_energy = energy_ - undo_.energy;
@@ -486,9 +505,10 @@ Proposal CompressionModel::ProposeColor(Rng& rng) {
   const std::array<double, 3> mean = OptimalColor(v);  // independent of v's own color
   const std::array<double, 3> old = v->info().color;
   std::vector<VertexHandle> patch = Star(v);
-  const double before = PatchError(patch, false);
+  const double before = PatchError(patch);
   v->info().color = DrawColor(mean, rng);
-  const double after = PatchError(patch, true);
+  Touch(v);
+  const double after = PatchError(patch);
   fidelity_sum_ += after - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
   p.delta_energy = energy_ - undo_.energy;
@@ -506,22 +526,24 @@ void CompressionModel::Reject() {
     case kBirth: {
       std::vector<VertexHandle> patch = Ring(undo_.vertex);
       Remove(undo_.vertex);
-      PatchError(patch, true);
+      PatchError(patch);
       break;
     }
     case kDeath: {
       VertexHandle v = Insert(undo_.position, undo_.color);
       std::vector<VertexHandle> patch = Star(v);
-      PatchError(patch, true);
+      PatchError(patch);
       break;
     }
     case kRelocate:
       dt_.move_if_no_collision(undo_.vertex, undo_.position);
-      PatchError(Star(undo_.vertex), true);
+      Touch(undo_.vertex);
+      PatchError(Star(undo_.vertex));
       break;
     case kColor:
       undo_.vertex->info().color = undo_.color;
-      PatchError(Star(undo_.vertex), true);
+      Touch(undo_.vertex);
+      PatchError(Star(undo_.vertex));
       break;
   }
   fidelity_sum_ = undo_.fidelity;

@@ -146,10 +146,17 @@ class CompressionModel {
   };
 
   double FaceError(FaceHandle f) const;  // Σ over the face's pixels, not normalized
+  // FaceError(f) from the face's cache when its signature says the cache is
+  // of these three vertices as they are now, else computed and cached. A
+  // move therefore evaluates only the faces it changed: the sums before and
+  // after it run over every face around the affected vertices, but the
+  // faces it did not touch cost a hash, not a scan of their pixels.
+  double CachedError(FaceHandle f);
+  uint64_t Signature(FaceHandle f) const;
+  void Touch(VertexHandle v) { v->info().stamp = ++next_stamp_; }
   double EnergyOf(double fidelity_sum, int points) const;
-  // Sum of the cached (or, with `recompute`, fresh) energies of every face
-  // touching the patch's vertices.
-  double PatchError(const std::vector<VertexHandle>& patch, bool recompute);
+  // Σ CachedError over every face touching the patch's vertices.
+  double PatchError(const std::vector<VertexHandle>& patch);
   std::vector<VertexHandle> Ring(VertexHandle v) const;  // finite neighbours
   std::vector<VertexHandle> Star(VertexHandle v) const;  // Ring(v) and v
   // Closed-form optimal color of v given its neighbours' colors.
@@ -174,6 +181,7 @@ class CompressionModel {
   Delaunay dt_;
   std::vector<VertexHandle> points_;  // movable vertices
   double fidelity_sum_ = 0;           // Σ_f FaceError(f)
+  uint64_t next_stamp_ = 0;
   double energy_ = 0;
   Undo undo_;
 };

@@ -122,11 +122,12 @@ bool CompressionModel::TryInsert(const Point& at) {
   for (FaceHandle f : conflicts) {
     for (int k = 0; k < 3; ++k) patch.push_back(f->vertex(k));
   }
-  const double before = PatchError(patch, false);
+  const double before = PatchError(patch);
   VertexHandle v = Insert(at, {0.5, 0.5, 0.5});
   v->info().color = OptimalColor(v);
+  Touch(v);
   patch.push_back(v);
-  const double after = PatchError(patch, true);
+  const double after = PatchError(patch);
   // Strictly better by more than rounding: a point that changes nothing
   // would spend bytes for nothing.
   if (after < before - 1e-9 * (1 + before)) {
@@ -136,7 +137,7 @@ bool CompressionModel::TryInsert(const Point& at) {
   }
   const std::vector<VertexHandle> ring = Ring(v);
   Remove(v);
-  PatchError(ring, true);
+  PatchError(ring);
   return false;
 }
 
