@@ -33,6 +33,7 @@ for class in $CLASSES; do
   case $class in
     emoji) inputs=$(ls $SHARED/data/clipart/noto_emoji/png512/*.png) ;;
     kodak) inputs=$(ls $SHARED/data/compress/kodak/kodim*.png) ;;
+    kodak6) inputs=$(ls $SHARED/data/compress/kodak/kodim0[1-6].png) ;;
     usc) inputs=$(ls $SHARED/data/compress/usc_sipi/*.png) ;;
     *) echo "unknown class $class" >&2; exit 2 ;;
   esac

@@ -1,11 +1,17 @@
 // Small tools for the benchmarks (scripts/bench/compress.sh):
 //   parsimony_image_tool make clipart|studio OUT.png [--size N] [--seed S]
 //   parsimony_image_tool compare A B        prints "SSIM PSNR" (A and B of one size)
+//   parsimony_image_tool seams A B TILE     prints "SEAM INNER": mean SSIM of the 16 px
+//                                           bands across the borders of `dpp compress
+//                                           --tile TILE`'s tiles, and of bands through
+//                                           the tiles' middles
 //   parsimony_image_tool convert A B        re-encodes A in B's format (by extension)
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
+#include <vector>
+#include <algorithm>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -88,6 +94,39 @@ int main(int argc, char** argv) {
       return 1;
     }
     std::printf("%.4f %.2f\n", parsimony::testing::Ssim(a, b), parsimony::testing::Psnr(a, b));
+    return 0;
+  }
+  if (verb == "seams" && argc == 5) {
+    const cv::Mat a = cv::imread(argv[2], cv::IMREAD_COLOR), b = cv::imread(argv[3], cv::IMREAD_COLOR);
+    const int tile = std::atoi(argv[4]);
+    if (a.empty() || b.empty() || a.size() != b.size() || tile < 64) {
+      std::fprintf(stderr, "cannot compare %s and %s\n", argv[2], argv[3]);
+      return 1;
+    }
+    // The cuts of scheduler/tiles.cc: n equal parts of each side.
+    auto cuts = [](int size, int tile) {
+      const int n = std::max(1, (size + tile - 1) / tile);
+      std::vector<double> c;
+      for (int i = 0; i <= n; ++i) c.push_back(static_cast<double>(size) * i / n);
+      return c;
+    };
+    double seam = 0, inner = 0;
+    int seams = 0, inners = 0;
+    for (const bool columns : {true, false}) {
+      const std::vector<double> c = cuts(columns ? a.cols : a.rows, tile);
+      for (size_t i = 0; i + 1 < c.size(); ++i) {
+        for (const double at : {c[i], (c[i] + c[i + 1]) / 2}) {
+          const bool is_seam = at == c[i];
+          if (is_seam && i == 0) continue;
+          const int x = static_cast<int>(at) - 8;
+          const cv::Rect r = columns ? cv::Rect(x, 0, 16, a.rows) : cv::Rect(0, x, a.cols, 16);
+          const double s = parsimony::testing::Ssim(a(r), b(r));
+          (is_seam ? seam : inner) += s;
+          ++(is_seam ? seams : inners);
+        }
+      }
+    }
+    std::printf("%.4f %.4f\n", seams ? seam / seams : 0.0, inners ? inner / inners : 0.0);
     return 0;
   }
   std::fprintf(stderr,
