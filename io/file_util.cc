@@ -170,6 +170,22 @@ StatusOr<OutputTarget> CheckOutputPath(const std::string& path) {
 
 namespace {
 
+// Writes all of `contents` to `fd`; 0, or the errno of the failed write.
+int WriteAll(int fd, const std::string& contents) {
+  const char* data = contents.data();
+  size_t left = contents.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, data, left);
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return errno;
+    }
+    data += n;
+    left -= static_cast<size_t>(n);
+  }
+  return 0;
+}
+
 // A FIFO, a character device or standard output takes the bytes in place:
 // renaming a regular file over it would destroy it (as root, /dev/null).
 Status WriteInPlace(const OutputTarget& target, const std::string& contents) {
@@ -177,21 +193,12 @@ Status WriteInPlace(const OutputTarget& target, const std::string& contents) {
   const int fd = is_stdout ? STDOUT_FILENO
                            : ::open(target.path.c_str(), O_WRONLY | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) return WriteError(errno, target.path, "cannot open it");
-  const char* data = contents.data();
-  size_t left = contents.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      const int errnum = errno;
-      if (!is_stdout) ::close(fd);
-      // Not WriteError: "free some disk space" is no advice for /dev/full.
-      const std::string message =
-          "cannot write " + QuotePath(target.path) + ": " + ErrnoMessage(errnum);
-      return errnum == ENOSPC ? ResourceExhausted(message) : FailedPrecondition(message);
-    }
-    data += n;
-    left -= static_cast<size_t>(n);
+  if (const int errnum = WriteAll(fd, contents); errnum != 0) {
+    if (!is_stdout) ::close(fd);
+    // Not WriteError: "free some disk space" is no advice for /dev/full.
+    const std::string message =
+        "cannot write " + QuotePath(target.path) + ": " + ErrnoMessage(errnum);
+    return errnum == ENOSPC ? ResourceExhausted(message) : FailedPrecondition(message);
   }
   if (!is_stdout && ::close(fd) != 0) return WriteError(errno, target.path, "close failed");
   return Status::Ok();
@@ -221,16 +228,8 @@ Status WriteFileAtomically(const std::string& path,
     return WriteError(errnum, path, what);
   };
 
-  const char* data = contents.data();
-  size_t left = contents.size();
-  while (left > 0) {
-    const ssize_t n = ::write(fd, data, left);
-    if (n < 0) {
-      if (errno == EINTR) continue;
-      return fail(errno, "write to " + QuotePath(tmp) + " failed");
-    }
-    data += n;
-    left -= static_cast<size_t>(n);
+  if (const int errnum = WriteAll(fd, contents); errnum != 0) {
+    return fail(errnum, "write to " + QuotePath(tmp) + " failed");
   }
   // Without the fsync a crash after the rename can leave an empty file under
   // the final name on ext4/xfs (delayed allocation).

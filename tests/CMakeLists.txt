@@ -6,6 +6,7 @@ add_library(parsimony_test_support STATIC
   support/drawings.cc
   support/metrics.cc
   support/networks.cc
+  support/photos.cc
   support/test_main.cc
 )
 target_include_directories(parsimony_test_support PUBLIC ${PARSIMONY_ROOT})

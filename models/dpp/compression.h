@@ -125,6 +125,9 @@ class CompressionModel {
   // the pixel's colour: a start the chain then refines. Deterministic.
   // Respects max_points. Returns how many were inserted.
   int InsertAtLargestErrors(int count, double spacing_px, bool tested);
+  // InsertAtLargestErrors in rounds of half the current count until
+  // `target` points (or no round adds one).
+  void GrowGreedily(int target, bool tested);
   // Removes `count` points, each time those whose removal raises the error
   // least (no two neighbours in one round), then refits. Deterministic.
   void RemoveCheapest(int count);

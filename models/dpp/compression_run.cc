@@ -12,8 +12,27 @@
 
 namespace parsimony::models::dpp {
 
-using internal::Affine;
-using internal::Barycentric;
+namespace {
+
+// The end of every run: positions on the format's grid, then the joint
+// colour optimum for that geometry (the chain moves one colour at a time
+// around its local optimum; the joint one is never worse).
+CompressedImage Finish(const std::shared_ptr<CompressionProblem>& problem,
+                       const CompressionModel::Snapshot& state) {
+  CompressionModel best(problem);
+  best.Restore(state);
+  best.SnapToGrid(problem->options.position_step_px);
+  best.RefitColors();
+  const CompressionModel::Snapshot refit = best.Save();
+  CompressedImage out;
+  out.width = problem->width;
+  out.height = problem->height;
+  out.points = refit.points;
+  out.colors = refit.colors;
+  return out;
+}
+
+}  // namespace
 
 Status CompressRunOptions::Check() const {
   PARSIMONY_RETURN_IF_ERROR(model.Check());
@@ -45,17 +64,7 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   CompressionModel start(problem);
   const int cap = options.model.max_points;
   const bool greedy = options.greedy_start && cap > 0;
-  if (greedy) {
-    // Rounds of half the current size: each round's errors reflect the
-    // points already placed. The spacing keeps one round's points from
-    // crowding one edge.
-    const double spacing = 0.5 * std::sqrt(double(image.cols) * image.rows / cap);
-    while (start.num_points() < cap) {
-      const int before = start.num_points();
-      start.InsertAtLargestErrors(std::max(8, before / 2), spacing, /*tested=*/false);
-      if (start.num_points() == before) break;
-    }
-  }
+  if (greedy) start.GrowGreedily(cap, /*tested=*/false);
   std::vector<CompressionModel> replicas(options.num_chains, start);
   AnnealOptions anneal;
   anneal.proposals = options.proposals;
@@ -72,19 +81,7 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   anneal.image_id = options.image_id;
   auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor, callback);
   if (summary) *summary = run.summary;
-  // The chain moves one colour at a time around its local optimum; the
-  // joint optimum for the final geometry is never worse.
-  CompressionModel best(problem);
-  best.Restore(run.best_state);
-  best.SnapToGrid(options.model.position_step_px);
-  best.RefitColors();
-  const CompressionModel::Snapshot refit = best.Save();
-  CompressedImage out;
-  out.width = image.cols;
-  out.height = image.rows;
-  out.points = refit.points;
-  out.colors = refit.colors;
-  return out;
+  return Finish(problem, run.best_state);
 }
 
 double ResidualError(const cv::Mat& image, int points) {
@@ -92,12 +89,7 @@ double ResidualError(const cv::Mat& image, int points) {
   o.max_points = points;
   auto problem = std::make_shared<CompressionProblem>(image, o);
   CompressionModel model(problem);
-  const double spacing = 0.5 * std::sqrt(double(image.cols) * image.rows / std::max(1, points));
-  while (model.num_points() < points) {
-    const int before = model.num_points();
-    model.InsertAtLargestErrors(std::max(8, before / 2), spacing, /*tested=*/false);
-    if (model.num_points() == before) break;
-  }
+  model.GrowGreedily(points, /*tested=*/false);
   return model.Mse() * image.cols * image.rows * problem->channels;
 }
 
@@ -127,17 +119,7 @@ StatusOr<CompressedImage> RefineRegion(const cv::Mat& image, const CompressedIma
   anneal.seed = options.seed;
   anneal.image_id = options.image_id;
   auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor);
-  CompressionModel best(problem);
-  best.Restore(run.best_state);
-  best.SnapToGrid(o.position_step_px);
-  best.RefitColors();
-  const CompressionModel::Snapshot refit = best.Save();
-  CompressedImage out;
-  out.width = image.cols;
-  out.height = image.rows;
-  out.points = refit.points;
-  out.colors = refit.colors;
-  return out;
+  return Finish(problem, run.best_state);
 }
 
 cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale) {
@@ -151,32 +133,16 @@ cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale) {
   }
   cv::Mat out(h, w, CV_MAKETYPE(CV_8U, channels), cv::Scalar::all(0));
   for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
-    const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
-                &p2 = f->vertex(2)->point();
-    const Affine bary = Barycentric(p0, p1, p2);
-    if (!bary.valid) continue;
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
-    const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max({p0.x(), p1.x(), p2.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
-    const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max({p0.y(), p1.y(), p2.y()}))));
-    for (int y = y0; y <= y1; ++y) {
-      uint8_t* row = out.ptr<uint8_t>(y);
-      for (int x = x0; x <= x1; ++x) {
-        const double px = x + 0.5, py = y + 0.5;
-        double l[3];
-        bool inside = true;
-        for (int k = 0; k < 3; ++k) {
-          l[k] = bary.a[k] + bary.b[k] * px + bary.c[k] * py;
-          inside = inside && l[k] >= -1e-9;
-        }
-        if (!inside) continue;
-        for (int ch = 0; ch < channels; ++ch) {
-          double v = 0;
-          for (int k = 0; k < 3; ++k) v += l[k] * f->vertex(k)->info().color[ch];
-          row[x * channels + ch] = cv::saturate_cast<uint8_t>(255 * v);
-        }
-      }
-    }
+    internal::ForEachPixelCentre(
+        f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point(), w, h,
+        [&](int x, int y, const double* l) {
+          uint8_t* px = out.ptr<uint8_t>(y) + x * channels;
+          for (int ch = 0; ch < channels; ++ch) {
+            double v = 0;
+            for (int k = 0; k < 3; ++k) v += l[k] * f->vertex(k)->info().color[ch];
+            px[ch] = cv::saturate_cast<uint8_t>(255 * v);
+          }
+        });
   }
   return out;
 }

@@ -150,35 +150,18 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   // The squared error of every pixel centre, from the triangle holding it.
   std::vector<float> error(static_cast<size_t>(w) * h, 0.0f);
   for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
-    const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
-                &p2 = f->vertex(2)->point();
-    const Affine bary = Barycentric(p0, p1, p2);
-    if (!bary.valid) continue;
-    const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
-    const int x1 = std::min(w - 1, static_cast<int>(std::ceil(std::max({p0.x(), p1.x(), p2.x()}))));
-    const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
-    const int y1 = std::min(h - 1, static_cast<int>(std::ceil(std::max({p0.y(), p1.y(), p2.y()}))));
-    for (int y = y0; y <= y1; ++y) {
-      const float* row = unit.ptr<float>(y);
-      for (int x = x0; x <= x1; ++x) {
-        const double px = x + 0.5, py = y + 0.5;
-        double l[3];
-        bool inside = true;
-        for (int k = 0; k < 3; ++k) {
-          l[k] = bary.a[k] + bary.b[k] * px + bary.c[k] * py;
-          inside = inside && l[k] >= -1e-9;
-        }
-        if (!inside) continue;
-        double e = 0;
-        for (int ch = 0; ch < channels; ++ch) {
-          double v = 0;
-          for (int k = 0; k < 3; ++k) v += l[k] * f->vertex(k)->info().color[ch];
-          const double d = row[x * channels + ch] - v;
-          e += d * d;
-        }
-        error[static_cast<size_t>(y) * w + x] = static_cast<float>(e);
-      }
-    }
+    internal::ForEachPixelCentre(
+        f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point(), w, h,
+        [&](int x, int y, const double* l) {
+          const float* px = unit.ptr<float>(y) + x * channels;
+          double e = 0;
+          for (int ch = 0; ch < channels; ++ch) {
+            double v = 0;
+            for (int k = 0; k < 3; ++k) v += l[k] * f->vertex(k)->info().color[ch];
+            e += (px[ch] - v) * (px[ch] - v);
+          }
+          error[static_cast<size_t>(y) * w + x] = static_cast<float>(e);
+        });
   }
   // Where a point pays is where the error is large over an area, not at one
   // noisy pixel: the map is averaged over about the spacing first.
@@ -237,6 +220,19 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   }
   if (inserted > 0) RefitColors();
   return inserted;
+}
+
+void CompressionModel::GrowGreedily(int target, bool tested) {
+  // Rounds of half the current size, each seeing the errors the points
+  // already placed leave. The spacing (half the mean spacing at the target
+  // density) keeps one round's points from crowding one edge.
+  const double spacing =
+      0.5 * std::sqrt(double(problem_->width) * problem_->height / std::max(1, target));
+  while (num_points() < target) {
+    const int before = num_points();
+    InsertAtLargestErrors(std::max(8, std::min(target - before, before / 2)), spacing, tested);
+    if (num_points() == before) break;
+  }
 }
 
 void CompressionModel::RemoveCheapest(int count) {
@@ -321,13 +317,7 @@ StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedI
   auto problem = std::make_shared<CompressionProblem>(image, o);
   CompressionModel model(problem);
   model.Restore({points.points, points.colors});
-  const double spacing = 0.5 * std::sqrt(double(image.cols) * image.rows / std::max(1, target));
-  while (model.num_points() < target) {
-    const int before = model.num_points();
-    model.InsertAtLargestErrors(std::max(8, std::min(target - before, before / 2)), spacing,
-                                /*tested=*/true);
-    if (model.num_points() == before) break;
-  }
+  model.GrowGreedily(target, /*tested=*/true);
   if (model.num_points() > target) model.RemoveCheapest(model.num_points() - target);
   model.SnapToGrid(o.position_step_px);
   model.RefitColors();

@@ -6,6 +6,7 @@
 #ifndef PARSIMONY_MODELS_DPP_TRIANGLE_MOMENTS_H_
 #define PARSIMONY_MODELS_DPP_TRIANGLE_MOMENTS_H_
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
@@ -77,6 +78,35 @@ inline double TriangleError(const ImageStats& stats, int channels, const std::ar
     e += v;
   }
   return std::max(0.0, e);
+}
+
+// Calls fn(x, y, l) for every pixel (x, y) of a width x height raster whose
+// centre lies in triangle p (l: its barycentric coordinates there). A centre
+// on an edge shared by two triangles is visited by both (the renderers write
+// it twice with the same value: linear interpolation is continuous there).
+template <typename Fn>
+void ForEachPixelCentre(const Point& p0, const Point& p1, const Point& p2, int width, int height,
+                        Fn&& fn) {
+  const Affine bary = Barycentric(p0, p1, p2);
+  if (!bary.valid) return;
+  const int x0 = std::max(0, static_cast<int>(std::floor(std::min({p0.x(), p1.x(), p2.x()}))));
+  const int x1 =
+      std::min(width - 1, static_cast<int>(std::ceil(std::max({p0.x(), p1.x(), p2.x()}))));
+  const int y0 = std::max(0, static_cast<int>(std::floor(std::min({p0.y(), p1.y(), p2.y()}))));
+  const int y1 =
+      std::min(height - 1, static_cast<int>(std::ceil(std::max({p0.y(), p1.y(), p2.y()}))));
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double px = x + 0.5, py = y + 0.5;
+      double l[3];
+      bool inside = true;
+      for (int k = 0; k < 3; ++k) {
+        l[k] = bary.a[k] + bary.b[k] * px + bary.c[k] * py;
+        inside = inside && l[k] >= -1e-9;
+      }
+      if (inside) fn(x, y, l);
+    }
+  }
 }
 
 // Even-odd rule; `polygon` closed implicitly.

@@ -15,35 +15,10 @@
 #include "tests/io/temp_dir.h"
 #include "tests/scheduler/run_parsimony.h"
 #include "tests/support/metrics.h"
+#include "tests/support/photos.h"
 
 namespace parsimony::scheduler {
 namespace {
-
-// Smooth noise at two scales, a lit gradient, discs with soft and hard
-// edges: detail everywhere, so every byte can buy quality.
-cv::Mat PhotoLike(int size, uint64_t seed) {
-  Rng rng(seed);
-  cv::Mat coarse(size / 32, size / 32, CV_32FC3), fine(size / 4, size / 4, CV_32FC3);
-  for (cv::Mat* m : {&coarse, &fine}) {
-    for (int y = 0; y < m->rows; ++y) {
-      for (int x = 0; x < m->cols; ++x) {
-        m->at<cv::Vec3f>(y, x) = cv::Vec3f(rng.Uniform(), rng.Uniform(), rng.Uniform());
-      }
-    }
-  }
-  cv::resize(coarse, coarse, cv::Size(size, size), 0, 0, cv::INTER_CUBIC);
-  cv::resize(fine, fine, cv::Size(size, size), 0, 0, cv::INTER_CUBIC);
-  cv::Mat img = 0.6 * coarse + 0.25 * fine;
-  for (int i = 0; i < 6; ++i) {
-    const cv::Point c(rng.Uniform(0.1, 0.9) * size, rng.Uniform(0.1, 0.9) * size);
-    const cv::Scalar color(rng.Uniform(), rng.Uniform(), rng.Uniform());
-    cv::circle(img, c, static_cast<int>(rng.Uniform(0.03, 0.12) * size), color, -1,
-               i % 2 ? cv::LINE_AA : cv::LINE_8);
-  }
-  cv::Mat out;
-  img.convertTo(out, CV_8UC3, 255);
-  return out;
-}
 
 cv::Mat Clipart(int size) {
   cv::Mat img(size, size, CV_8UC3, cv::Scalar(240, 230, 220));
@@ -78,7 +53,7 @@ Coded Compress(const io::TempDir& dir, const std::string& image, const std::stri
 TEST(RateControlTest, FileLandsInTheWindowAndQualityGrowsWithTheBudget) {
   io::TempDir dir;
   const std::string image = dir.File("photo.png");
-  cv::imwrite(image, PhotoLike(512, 3));
+  cv::imwrite(image, testing::PhotoLike(512, 3));
   double previous = 0;
   for (const auto& [text, n] : std::vector<std::pair<std::string, long>>{
            {"300", 300}, {"1K", 1024}, {"4K", 4096}, {"16K", 16384}}) {

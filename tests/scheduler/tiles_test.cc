@@ -18,6 +18,7 @@
 #include "tests/io/temp_dir.h"
 #include "tests/scheduler/run_parsimony.h"
 #include "tests/support/metrics.h"
+#include "tests/support/photos.h"
 
 namespace parsimony::scheduler {
 namespace {
@@ -62,30 +63,6 @@ TEST(RunTilesTest, ResultsInTileOrderAndTheFirstFailureWins) {
   EXPECT_EQ(bad.status().message(), "tile 7");
 }
 
-// Smooth noise, a gradient and discs: detail everywhere.
-cv::Mat PhotoLike(int size, uint64_t seed) {
-  Rng rng(seed);
-  cv::Mat coarse(size / 32, size / 32, CV_32FC3), fine(size / 8, size / 8, CV_32FC3);
-  for (cv::Mat* m : {&coarse, &fine}) {
-    for (int y = 0; y < m->rows; ++y) {
-      for (int x = 0; x < m->cols; ++x) {
-        m->at<cv::Vec3f>(y, x) = cv::Vec3f(rng.Uniform(), rng.Uniform(), rng.Uniform());
-      }
-    }
-  }
-  cv::resize(coarse, coarse, cv::Size(size, size), 0, 0, cv::INTER_CUBIC);
-  cv::resize(fine, fine, cv::Size(size, size), 0, 0, cv::INTER_CUBIC);
-  cv::Mat img = 0.65 * coarse + 0.2 * fine;
-  for (int i = 0; i < 8; ++i) {
-    const cv::Point c(rng.Uniform(0.1, 0.9) * size, rng.Uniform(0.1, 0.9) * size);
-    cv::circle(img, c, static_cast<int>(rng.Uniform(0.03, 0.1) * size),
-               cv::Scalar(rng.Uniform(), rng.Uniform(), rng.Uniform()), -1, cv::LINE_AA);
-  }
-  cv::Mat out;
-  img.convertTo(out, CV_8UC3, 255);
-  return out;
-}
-
 long FileSize(const std::string& path) {
   struct stat st;
   return ::stat(path.c_str(), &st) == 0 ? st.st_size : -1;
@@ -105,7 +82,7 @@ double BandSsim(const cv::Mat& a, const cv::Mat& b, int at, bool columns) {
 TEST(TiledCompressionTest, MatchesUntiledWithoutSeamsForAnyThreadCount) {
   io::TempDir dir;
   const std::string image = dir.File("photo.png");
-  const cv::Mat original = PhotoLike(640, 11);
+  const cv::Mat original = testing::PhotoLike(640, 11);
   cv::imwrite(image, original);
   auto run = [&](const std::string& name, const std::string& args) {
     const std::string dpp = dir.File(name + ".dpp"), png = dir.File(name + ".png");

@@ -1,0 +1,18 @@
+// Generated photo-like images for the compression tests: smooth noise at
+// two scales and discs with soft and hard edges, detail everywhere, so that
+// every byte of a budget can buy quality (a clipart saturates).
+#ifndef PARSIMONY_TESTS_SUPPORT_PHOTOS_H_
+#define PARSIMONY_TESTS_SUPPORT_PHOTOS_H_
+
+#include <cstdint>
+
+#include <opencv2/core.hpp>
+
+namespace parsimony::testing {
+
+// A size x size CV_8UC3 image from `seed`.
+cv::Mat PhotoLike(int size, uint64_t seed);
+
+}  // namespace parsimony::testing
+
+#endif  // PARSIMONY_TESTS_SUPPORT_PHOTOS_H_
