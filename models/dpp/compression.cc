@@ -176,6 +176,20 @@ double CompressionModel::PatchError(const std::vector<VertexHandle>& patch) {
   return sum;
 }
 
+bool CompressionModel::ConflictPatch(const Point& at, std::vector<VertexHandle>* patch) const {
+  Delaunay::Locate_type lt;
+  int li;
+  dt_.locate(at, lt, li);
+  if (lt == Delaunay::VERTEX) return false;
+  std::vector<FaceHandle> conflicts;
+  dt_.get_conflicts(at, std::back_inserter(conflicts));
+  patch->clear();
+  for (FaceHandle f : conflicts) {
+    for (int k = 0; k < 3; ++k) patch->push_back(f->vertex(k));
+  }
+  return true;
+}
+
 std::vector<VertexHandle> CompressionModel::Ring(VertexHandle v) const {
   std::vector<VertexHandle> ring;
   auto c = dt_.incident_vertices(v), done = c;
@@ -342,18 +356,10 @@ Proposal CompressionModel::ProposeBirth(Rng& rng) {
     p.feasible = false;
     return p;
   }
-  Delaunay::Locate_type lt;
-  int li;
-  dt_.locate(at, lt, li);
-  if (lt == Delaunay::VERTEX) {
+  std::vector<VertexHandle> patch;
+  if (!ConflictPatch(at, &patch)) {
     p.feasible = false;
     return p;
-  }
-  std::vector<FaceHandle> conflicts;
-  dt_.get_conflicts(at, std::back_inserter(conflicts));
-  std::vector<VertexHandle> patch;
-  for (FaceHandle f : conflicts) {
-    for (int k = 0; k < 3; ++k) patch.push_back(f->vertex(k));
   }
   const double before = PatchError(patch);
   const int n = num_points();

@@ -160,6 +160,9 @@ class CompressionModel {
   double EnergyOf(double fidelity_sum, int points) const;
   // Σ CachedError over every face touching the patch's vertices.
   double PatchError(const std::vector<VertexHandle>& patch);
+  // The vertices of the faces a point inserted at `at` would replace (the
+  // conflict zone); false when a vertex is already there.
+  bool ConflictPatch(const Point& at, std::vector<VertexHandle>* patch) const;
   std::vector<VertexHandle> Ring(VertexHandle v) const;  // finite neighbours
   std::vector<VertexHandle> Star(VertexHandle v) const;  // Ring(v) and v
   // Closed-form optimal color of v given its neighbours' colors.

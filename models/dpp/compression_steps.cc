@@ -112,16 +112,8 @@ void CompressionModel::RefitColors() {
 }
 
 bool CompressionModel::TryInsert(const Point& at) {
-  Delaunay::Locate_type lt;
-  int li;
-  dt_.locate(at, lt, li);
-  if (lt == Delaunay::VERTEX) return false;
-  std::vector<FaceHandle> conflicts;
-  dt_.get_conflicts(at, std::back_inserter(conflicts));
   std::vector<VertexHandle> patch;
-  for (FaceHandle f : conflicts) {
-    for (int k = 0; k < 3; ++k) patch.push_back(f->vertex(k));
-  }
+  if (!ConflictPatch(at, &patch)) return false;
   const double before = PatchError(patch);
   VertexHandle v = Insert(at, {0.5, 0.5, 0.5});
   v->info().color = OptimalColor(v);
