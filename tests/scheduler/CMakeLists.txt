@@ -2,6 +2,7 @@ parsimony_add_test(NAME parallel_test SOURCE parallel_test.cc LABEL unit
                    LIBS parsimony::scheduler)
 parsimony_add_test(NAME batch_test SOURCE batch_test.cc LABEL unit
                    LIBS parsimony::scheduler)
+parsimony_add_test(NAME flags_test SOURCE flags_test.cc LABEL unit LIBS parsimony::scheduler)
 # Runs the installed-to-build binary; needs it built first.
 parsimony_add_test(NAME cli_test SOURCE cli_test.cc LABEL integration
                    LIBS parsimony::io nlohmann_json::nlohmann_json)
