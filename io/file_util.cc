@@ -21,13 +21,28 @@ std::string QuotePath(const std::string& path) {
   auto plain = [](unsigned char c) {
     return std::isalnum(c) || std::strchr("/._-+:,@%=~", c) != nullptr || c >= 0x80;
   };
+  // U+0080-U+009F (C1 controls, 0xC2 0x80-0x9F in UTF-8) act on a terminal
+  // like ASCII control characters.
+  auto c1 = [&](size_t i) {
+    return static_cast<unsigned char>(path[i]) == 0xC2 && i + 1 < path.size() &&
+           static_cast<unsigned char>(path[i + 1]) >= 0x80 &&
+           static_cast<unsigned char>(path[i + 1]) <= 0x9F;
+  };
   bool needs_quotes = path.empty();
-  for (const char c : path) needs_quotes = needs_quotes || !plain(static_cast<unsigned char>(c));
+  for (size_t i = 0; i < path.size(); ++i) {
+    needs_quotes = needs_quotes || !plain(static_cast<unsigned char>(path[i])) || c1(i);
+  }
   if (!needs_quotes) return path;
   std::string out = "'";
-  for (const char c : path) {
+  for (size_t i = 0; i < path.size(); ++i) {
+    const char c = path[i];
     const auto u = static_cast<unsigned char>(c);
-    if (c == '\'') {
+    if (c1(i)) {
+      char buf[16];
+      std::snprintf(buf, sizeof(buf), "\\xc2\\x%02x", static_cast<unsigned char>(path[i + 1]));
+      out += buf;
+      ++i;
+    } else if (c == '\'') {
       out += "'\\''";
     } else if (u < 0x20 || u == 0x7f) {
       char buf[8];
@@ -97,6 +112,31 @@ void SyncDirectoryBestEffort(const std::string& path) {
 
 }  // namespace
 
+namespace {
+
+// The descriptor a path names that is one of this process's own: "-",
+// /dev/stdout, /dev/stderr, /dev/fd/N, /proc/self/fd/N; -1 otherwise.
+// Such a path is written through the descriptor, at its offset: following
+// the link to a regular file and replacing it would destroy what the shell
+// redirected there (`-o /dev/stdout >> log`).
+int InheritedFd(const std::string& path) {
+  if (path == "-" || path == "/dev/stdout") return STDOUT_FILENO;
+  if (path == "/dev/stderr") return STDERR_FILENO;
+  for (const char* prefix : {"/dev/fd/", "/proc/self/fd/"}) {
+    const std::string p = prefix;
+    if (path.compare(0, p.size(), p) != 0 || path.size() == p.size()) continue;
+    int fd = 0;
+    for (size_t i = p.size(); i < path.size(); ++i) {
+      if (path[i] < '0' || path[i] > '9' || fd > 100000) return -1;
+      fd = fd * 10 + (path[i] - '0');
+    }
+    return ::fcntl(fd, F_GETFD) == -1 ? -1 : fd;
+  }
+  return -1;
+}
+
+}  // namespace
+
 StatusOr<OutputTarget> CheckOutputPath(const std::string& path) {
   if (path.empty()) {
     return InvalidArgument("an empty output path; give a file name (or - for standard output)");
@@ -104,7 +144,7 @@ StatusOr<OutputTarget> CheckOutputPath(const std::string& path) {
   OutputTarget target;
   target.path = path;
   target.file = path;
-  if (path == "-") {
+  if (InheritedFd(path) >= 0) {
     target.kind = OutputTarget::Kind::kStream;
     target.exists = true;
     return target;
@@ -189,8 +229,9 @@ int WriteAll(int fd, const std::string& contents) {
 // A FIFO, a character device or standard output takes the bytes in place:
 // renaming a regular file over it would destroy it (as root, /dev/null).
 Status WriteInPlace(const OutputTarget& target, const std::string& contents) {
-  const bool is_stdout = target.path == "-";
-  const int fd = is_stdout ? STDOUT_FILENO
+  const int inherited = InheritedFd(target.path);
+  const bool is_stdout = inherited >= 0;  // one of ours: written, never closed
+  const int fd = is_stdout ? inherited
                            : ::open(target.path.c_str(), O_WRONLY | O_CLOEXEC | O_NOCTTY);
   if (fd < 0) return WriteError(errno, target.path, "cannot open it");
   if (const int errnum = WriteAll(fd, contents); errnum != 0) {
@@ -227,6 +268,15 @@ Status WriteFileAtomically(const std::string& path,
     ::unlink(tmp.c_str());
     return WriteError(errnum, path, what);
   };
+  // A replaced file keeps its permissions (a private 0600 file must not
+  // come back world-readable); best effort for the owner.
+  struct stat old;
+  if (target->exists && ::stat(file.c_str(), &old) == 0) {
+    ::fchmod(fd, old.st_mode & 07777);
+    if (::fchown(fd, old.st_uid, old.st_gid) != 0) {
+      // Only root may give a file away; the mode above still holds.
+    }
+  }
 
   if (const int errnum = WriteAll(fd, contents); errnum != 0) {
     return fail(errnum, "write to " + QuotePath(tmp) + " failed");
@@ -251,9 +301,14 @@ Status WriteFileAtomically(const std::string& path,
 }
 
 bool SameFile(const std::string& a, const std::string& b) {
-  if (a == "-" || b == "-") return a == b;
+  // An inherited descriptor is compared by what it is open on.
+  auto identity = [](const std::string& p, struct stat* st) {
+    const int fd = InheritedFd(p);
+    return fd >= 0 ? ::fstat(fd, st) == 0 : ::stat(p.c_str(), st) == 0;
+  };
+  if (a == b) return true;
   struct stat sa, sb;
-  if (::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0) {
+  if (identity(a, &sa) && identity(b, &sb)) {
     return sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
   }
   std::error_code ea, eb;

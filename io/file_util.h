@@ -17,8 +17,10 @@ struct OutputTarget {
   enum class Kind {
     // A regular file, or none yet: replaced atomically (temporary + rename).
     kFile,
-    // Standard output ("-"), a FIFO or a character device (/dev/null,
-    // /dev/stdout, a terminal): written in place, never replaced.
+    // One of the process's own descriptors ("-" and /dev/stdout: standard
+    // output; /dev/stderr, /dev/fd/N, /proc/self/fd/N), written through the
+    // descriptor at its offset; or a FIFO or a character device (/dev/null,
+    // a terminal), opened and written in place. Never replaced.
     kStream,
   };
   Kind kind = Kind::kFile;
@@ -59,14 +61,16 @@ StatusOr<OutputTarget> CheckOutputPath(const std::string& path);
 //   kResourceExhausted   the disk or quota is full;
 //   kFailedPrecondition  anything else (permissions, `path` is a directory,
 //                        a block device, a dangling link...).
-// The new file gets mode 0666 & ~umask. Thread-safe; concurrent writers of the
+// A new file gets mode 0666 & ~umask; a replaced one keeps its mode (and,
+// for root, its owner). Thread-safe; concurrent writers of the
 // same path each succeed and the last rename wins.
 Status WriteFileAtomically(const std::string& path,
                            const std::string& contents);
 
 // Whether `a` and `b` name the same file: the same device and inode when
 // both exist (hard links, symbolic links, "./x" and "x" included), else the
-// same absolute path with "." and ".." resolved. "-" is standard output.
+// same absolute path with "." and ".." resolved. "-" and /dev/stdout are
+// standard output, compared by what it is open on.
 bool SameFile(const std::string& a, const std::string& b);
 
 // Reads the whole file at `path`.

@@ -453,23 +453,32 @@ StatusOr<cv::Mat> DecodeWithOpenCv(const uint8_t* data, size_t size, const std::
   static std::mutex cerr_mutex;
   std::lock_guard<std::mutex> lock(cerr_mutex);
   std::ostringstream captured;
-  std::streambuf* const saved = std::cerr.rdbuf(captured.rdbuf());
+  // Restored on every way out, exceptions included: a std::cerr left on a
+  // destroyed buffer would be undefined behaviour for every later write.
+  struct Redirect {
+    explicit Redirect(std::streambuf* to) : saved(std::cerr.rdbuf(to)) {}
+    ~Redirect() { std::cerr.rdbuf(saved); }
+    std::streambuf* saved;
+  };
   cv::Mat decoded;
   std::string exception_text;
-  try {
-    // imdecode only reads the buffer; the const_cast is for cv::Mat's API.
-    const cv::Mat buffer(1, static_cast<int>(size), CV_8U, const_cast<uint8_t*>(data));
-    decoded = cv::imdecode(buffer, flags);
-  } catch (const cv::Exception& e) {
-    exception_text = e.err;
-  } catch (const std::bad_alloc&) {
-    std::cerr.rdbuf(saved);
-    return ResourceExhausted(prefix + "out of memory while decoding the " + format +
-                             " image; lower ImageLoadOptions.max_pixels or free memory");
-  } catch (const std::exception& e) {
-    exception_text = e.what();
+  {
+    Redirect redirect(captured.rdbuf());
+    try {
+      // imdecode only reads the buffer; the const_cast is for cv::Mat's API.
+      const cv::Mat buffer(1, static_cast<int>(size), CV_8U, const_cast<uint8_t*>(data));
+      decoded = cv::imdecode(buffer, flags);
+    } catch (const cv::Exception& e) {
+      exception_text = e.err;
+    } catch (const std::bad_alloc&) {
+      return ResourceExhausted(prefix + "out of memory while decoding the " + format +
+                               " image; lower ImageLoadOptions.max_pixels or free memory");
+    } catch (const std::exception& e) {
+      exception_text = e.what();
+    } catch (...) {
+      exception_text = "an unknown exception";
+    }
   }
-  std::cerr.rdbuf(saved);
   std::string said = captured.str();
   // OpenCV's wrapper around the reader's own words.
   for (const char* noise : {"imdecode_(''): ", "can't read data: ", "can't read header: "}) {

@@ -1,6 +1,8 @@
 #include "io/image_codecs.h"
 
 #include <jpeglib.h>
+// After jpeglib.h, which it needs: the message codes (JWRN_...).
+#include <jerror.h>
 #include <png.h>
 
 #include <csetjmp>
@@ -96,9 +98,27 @@ void JpegErrorExit(j_common_ptr cinfo) {
   std::longjmp(e->jump, 1);
 }
 
-// Level < 0 is a warning (truncation, corrupt data); >= 0 are traces.
+// Level < 0 is a warning, >= 0 a trace. Only the warnings that mean lost
+// pixels count as damage: an unknown JFIF revision or Adobe transform, a
+// bad ICC marker or padding before a marker ("extraneous bytes") decode
+// whole, as they did through OpenCV.
+bool LosesData(int code) {
+  switch (code) {
+    case JWRN_JPEG_EOF:
+    case JWRN_HIT_MARKER:
+    case JWRN_MUST_RESYNC:
+    case JWRN_HUFF_BAD_CODE:
+    case JWRN_ARITH_BAD_CODE:
+    case JWRN_BOGUS_PROGRESSION:
+    case JWRN_NOT_SEQUENTIAL:
+      return true;
+    default:
+      return false;
+  }
+}
+
 void JpegEmit(j_common_ptr cinfo, int level) {
-  if (level >= 0) return;
+  if (level >= 0 || !LosesData(cinfo->err->msg_code)) return;
   auto* e = reinterpret_cast<JpegErrors*>(cinfo->err);
   if (e->warnings++ == 0) cinfo->err->format_message(cinfo, e->message);
 }
@@ -239,10 +259,20 @@ cv::Mat DecodePng(const uint8_t* data, size_t size, std::string* error) {
     const int height = static_cast<int>(png_get_image_height(png, info));
     const int channels = png_get_channels(png, info);
     const int depth = png_get_bit_depth(png, info) == 16 ? CV_16U : CV_8U;
-    image.create(height, width, CV_MAKETYPE(depth, channels));
-    std::vector<png_bytep> rows(static_cast<size_t>(height));
-    for (int y = 0; y < height; ++y) rows[y] = image.ptr<png_byte>(y);
-    if (!PngReadRows(png, rows.data())) image.release();
+    // An allocation that throws must not skip png_destroy_read_struct.
+    std::vector<png_bytep> rows;
+    try {
+      image.create(height, width, CV_MAKETYPE(depth, channels));
+      rows.resize(static_cast<size_t>(height));
+    } catch (const std::exception&) {
+      image.release();
+      std::snprintf(source.error, sizeof(source.error), "out of memory for %d x %d pixels",
+                    width, height);
+    }
+    if (!image.empty()) {
+      for (int y = 0; y < height; ++y) rows[y] = image.ptr<png_byte>(y);
+      if (!PngReadRows(png, rows.data())) image.release();
+    }
   }
   png_destroy_read_struct(&png, &info, nullptr);
   if (image.empty()) *error = source.error[0] ? source.error : "libpng failed";
@@ -268,12 +298,18 @@ cv::Mat DecodeDamagedJpeg(const uint8_t* data, size_t size, std::string* error) 
   cv::Mat image;
   if (JpegStart(&cinfo, &errors, data, size)) {
     const int channels = cinfo.output_components;
-    image.create(static_cast<int>(cinfo.output_height), static_cast<int>(cinfo.output_width),
-                 CV_8UC(channels));
-    // What a truncated scan leaves undecoded shows as mid grey, as libjpeg
-    // fills it.
-    image.setTo(cv::Scalar::all(128));
-    if (!JpegRows(&cinfo, &errors, image.data, image.step)) image.release();
+    // An allocation that throws must not skip jpeg_destroy_decompress.
+    try {
+      image.create(static_cast<int>(cinfo.output_height), static_cast<int>(cinfo.output_width),
+                   CV_8UC(channels));
+      // What a truncated scan leaves undecoded shows as mid grey, as
+      // libjpeg fills it.
+      image.setTo(cv::Scalar::all(128));
+    } catch (const std::exception&) {
+      image.release();
+      std::snprintf(errors.message, sizeof(errors.message), "out of memory");
+    }
+    if (!image.empty() && !JpegRows(&cinfo, &errors, image.data, image.step)) image.release();
   }
   jpeg_destroy_decompress(&cinfo);
   if (image.empty()) {

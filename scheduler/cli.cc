@@ -91,7 +91,7 @@ std::string FormatName(const std::string& extension) {
 // Whether `path` is where standard output goes (then the brief result line,
 // which goes to stdout, would corrupt the output).
 bool IsStandardOutput(const std::string& path) {
-  if (path == "-") return true;
+  if (path == "-" || path == "/dev/stdout") return true;
   struct stat a, b;
   return ::stat(path.c_str(), &a) == 0 && ::fstat(STDOUT_FILENO, &b) == 0 &&
          a.st_dev == b.st_dev && a.st_ino == b.st_ino;
@@ -115,10 +115,17 @@ Status CheckPaths(const CommandInfo& info, const Command& command, const std::st
     if (!p.path.empty()) outputs.push_back(p);
   }
   std::vector<io::OutputTarget> targets;
+  // Only a character device other than standard output (/dev/null) may take
+  // several outputs: on a file, a FIFO or stdout they would run together.
+  auto shareable = [](const std::string& path) {
+    struct stat st;
+    return path != "-" && path != "/dev/stdout" && ::stat(path.c_str(), &st) == 0 &&
+           S_ISCHR(st.st_mode);
+  };
   for (const NamedPath& out : outputs) {
     StatusOr<io::OutputTarget> target = io::CheckOutputPath(out.path);
     if (!target.ok()) return Status(target.status().code(), out.flag + ": " + target.status().message());
-    const bool device = target->kind == io::OutputTarget::Kind::kStream && out.path != "-";
+    const bool device = shareable(out.path);
     for (const NamedPath& in : inputs) {
       if (!device && io::SameFile(out.path, in.path)) {
         return InvalidArgument(out.flag + " " + out.path + " is the " +
@@ -127,9 +134,7 @@ Status CheckPaths(const CommandInfo& info, const Command& command, const std::st
       }
     }
     for (size_t i = 0; i < targets.size(); ++i) {
-      const bool other_device =
-          targets[i].kind == io::OutputTarget::Kind::kStream && targets[i].path != "-";
-      if (!(device && other_device) && io::SameFile(out.path, targets[i].path)) {
+      if (!(device && shareable(targets[i].path)) && io::SameFile(out.path, targets[i].path)) {
         return InvalidArgument(out.flag + " " + out.path + " is also " + outputs[i].flag + " " +
                                targets[i].path + "; give each output a file of its own");
       }
@@ -253,8 +258,10 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
     PrintError(flags.UserTerms(result.status().message()));
     return kExitJobFailed;
   }
-  const bool stdout_taken = IsStandardOutput(common.output) ||
-                            IsStandardOutput(common.report);
+  bool stdout_taken = IsStandardOutput(common.output) || IsStandardOutput(common.report);
+  for (const NamedPath& p : command->ExtraOutputs()) {
+    stdout_taken = stdout_taken || (!p.path.empty() && IsStandardOutput(p.path));
+  }
   if (!common.quiet && !stdout_taken && result->contains("brief")) {
     std::cout << (*result)["brief"].get<std::string>() << "\n";
   }

@@ -39,6 +39,7 @@ enum class State {
   kCharDevice,  // still a character device
   kFifo,        // still a FIFO
   kSymlink,     // still a symbolic link
+  kKeptThenSvg, // "kept\n" (written before the command), then a whole SVG
 };
 
 struct FileCheck {
@@ -135,6 +136,12 @@ const std::vector<Case>& Cases() {
        {{"{d}/fifo", State::kFifo}, {"{d}/fifo.out", State::kSvg}}, 0, "",
        "(cat {d}/fifo > {d}/fifo.out &);"},
       {"StandardOutput", sk + "-o -", 0, {}, {}, {}, 0, "<?xml"},
+      // stdout redirected to a file: appended to, never replaced by rename.
+      {"DevStdoutAppendsToTheRedirectedFile", sk + "-o /dev/stdout >> {d}/log.svg", 0, {}, {},
+       {{"{d}/log.svg", State::kKeptThenSvg}}, 0, "", "echo kept > {d}/log.svg;"},
+      {"TwoOutputsOnStandardOutput", sk + "-o - --report /dev/stdout", 2, {"is also -o"}},
+      {"SvgOnStandardOutputGetsNoBriefLine", "dpp decompress {d}/a.dpp -o {d}/a.png --svg - --quiet",
+       0, {}, {}, {}, 0, "<?xml", "{b} dpp compress {d}/x.png -o {d}/a.dpp --quiet;"},
       {"SymlinkTargetWritten", sk + "-o {d}/link.svg", 0, {}, {},
        {{"{d}/link.svg", State::kSymlink}, {"{d}/old.svg", State::kSvg}}, 0},
       {"DanglingSymlinkRefused", sk + "-o {d}/dangling.svg", 2,
@@ -242,9 +249,15 @@ TEST_P(SafetyTest, Run) {
     if (f.state == State::kUnchanged) before.emplace_back(path, ReadAll(path));
   }
 
-  const Outcome o = RunParsimony(Expand(c.args, d), Expand(c.shell_before, d));
+  std::string before_cmd = Expand(c.shell_before, d);
+  for (size_t p; (p = before_cmd.find("{b}")) != std::string::npos;) {
+    before_cmd.replace(p, 3, PARSIMONY_BINARY_DIR "/scheduler/parsimony");
+  }
+  const Outcome o = RunParsimony(Expand(c.args, d), before_cmd);
   EXPECT_EQ(o.code, c.code) << o.err;
-  if (c.err_lines >= 0) EXPECT_EQ(Lines(o.err), c.err_lines) << o.err;
+  if (c.err_lines >= 0) {
+    EXPECT_EQ(Lines(o.err), c.err_lines) << o.err;
+  }
   for (const std::string& w : c.err_has) {
     EXPECT_NE(o.err.find(Expand(w, d)), std::string::npos) << "wanted '" << w << "' in\n" << o.err;
   }
@@ -254,7 +267,13 @@ TEST_P(SafetyTest, Run) {
   for (const std::string& w : kNeverOnStderr) {
     EXPECT_EQ(o.err.find(w), std::string::npos) << "'" << w << "' in\n" << o.err;
   }
-  if (!c.out_prefix.empty()) EXPECT_EQ(o.out.rfind(c.out_prefix, 0), 0u) << o.out.substr(0, 200);
+  if (!c.out_prefix.empty()) {
+    EXPECT_EQ(o.out.rfind(c.out_prefix, 0), 0u) << o.out.substr(0, 200);
+    // Nothing after the document: no result line on a stdout that carries it.
+    if (c.out_prefix == "<?xml") {
+      EXPECT_EQ(o.out.substr(o.out.size() - std::min<size_t>(o.out.size(), 7)), "</svg>\n");
+    }
+  }
 
   for (const FileCheck& f : c.files) {
     const std::string path = Expand(f.path, d);
@@ -264,7 +283,9 @@ TEST_P(SafetyTest, Run) {
     switch (f.state) {
       case State::kUnchanged:
         for (const auto& [p, bytes] : before) {
-          if (p == path) EXPECT_TRUE(ReadAll(path) == bytes) << path << " changed";
+          if (p == path) {
+            EXPECT_TRUE(ReadAll(path) == bytes) << path << " changed";
+          }
         }
         break;
       case State::kAbsent:
@@ -279,6 +300,12 @@ TEST_P(SafetyTest, Run) {
           std::this_thread::sleep_for(std::chrono::milliseconds(100));
         }
         EXPECT_EQ(text.rfind("<?xml", 0), 0u) << path;
+        EXPECT_NE(text.find("</svg>"), std::string::npos) << path;
+        break;
+      }
+      case State::kKeptThenSvg: {
+        const std::string text = ReadAll(path);
+        EXPECT_EQ(text.rfind("kept\n<?xml", 0), 0u) << text.substr(0, 40);
         EXPECT_NE(text.find("</svg>"), std::string::npos) << path;
         break;
       }
