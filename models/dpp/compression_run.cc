@@ -32,6 +32,27 @@ CompressedImage Finish(const std::shared_ptr<CompressionProblem>& problem,
   return out;
 }
 
+// Anneals replicas of `start` as `options` say (from the refinement
+// temperature when `refine`), then Finish.
+CompressedImage AnnealAndFinish(const std::shared_ptr<CompressionProblem>& problem,
+                                const CompressionModel& start, const CompressRunOptions& options,
+                                bool refine, ParallelExecutor& executor,
+                                const TemperingCallback& callback, RunSummary* summary) {
+  std::vector<CompressionModel> replicas(options.num_chains, start);
+  AnnealOptions anneal;
+  anneal.proposals = options.proposals;
+  anneal.initial_temperature =
+      refine ? std::min(options.initial_temperature, options.refine_initial_temperature)
+             : options.initial_temperature;
+  anneal.final_temperature = options.final_temperature;
+  anneal.num_chains = options.num_chains;
+  anneal.seed = options.seed;
+  anneal.image_id = options.image_id;
+  auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor, callback);
+  if (summary) *summary = run.summary;
+  return Finish(problem, run.best_state);
+}
+
 }  // namespace
 
 Status CompressRunOptions::Check() const {
@@ -65,23 +86,11 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   const int cap = options.model.max_points;
   const bool greedy = options.greedy_start && cap > 0;
   if (greedy) start.GrowGreedily(cap, /*tested=*/false);
-  std::vector<CompressionModel> replicas(options.num_chains, start);
-  AnnealOptions anneal;
-  anneal.proposals = options.proposals;
-  // From a greedy start the chain refines: hotter than this, it first
-  // undoes the placement (measured on 512 x 512 clipart and Kodak at 1000
-  // points: SSIM 0.9926 / 0.355 from 1e-5, 0.9936 / 0.352 from 1e-6, in 30 %
-  // less time).
-  anneal.initial_temperature = greedy ? std::min(options.initial_temperature,
-                                                 options.refine_initial_temperature)
-                                      : options.initial_temperature;
-  anneal.final_temperature = options.final_temperature;
-  anneal.num_chains = options.num_chains;
-  anneal.seed = options.seed;
-  anneal.image_id = options.image_id;
-  auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor, callback);
-  if (summary) *summary = run.summary;
-  return Finish(problem, run.best_state);
+  // From a greedy start the chain refines: hotter than the refinement
+  // temperature, it first undoes the placement (measured on 512 x 512
+  // clipart and Kodak at 1000 points: SSIM 0.9926 / 0.355 from 1e-5,
+  // 0.9936 / 0.352 from 1e-6, in 30 % less time).
+  return AnnealAndFinish(problem, start, options, /*refine=*/greedy, executor, callback, summary);
 }
 
 double ResidualError(const cv::Mat& image, int points) {
@@ -109,17 +118,7 @@ StatusOr<CompressedImage> RefineRegion(const cv::Mat& image, const CompressedIma
   problem->has_fixed = true;
   CompressionModel start(problem);
   start.Restore({points.points, points.colors});
-  std::vector<CompressionModel> replicas(options.num_chains, start);
-  AnnealOptions anneal;
-  anneal.proposals = options.proposals;
-  anneal.initial_temperature =
-      std::min(options.initial_temperature, options.refine_initial_temperature);
-  anneal.final_temperature = options.final_temperature;
-  anneal.num_chains = options.num_chains;
-  anneal.seed = options.seed;
-  anneal.image_id = options.image_id;
-  auto run = RunTempering(replicas, AnnealTempering(anneal, 2.0), executor);
-  return Finish(problem, run.best_state);
+  return AnnealAndFinish(problem, start, options, /*refine=*/true, executor, {}, nullptr);
 }
 
 cv::Mat RenderPoints(const CompressedImage& image, int channels, double scale) {
