@@ -123,8 +123,12 @@ class DppCompressCommand final : public Command {
       if (!flags_->WasSet("alpha")) o.model.alpha = 1e-5;
     }
     if (points_ >= 0) o.model.max_points = points_;
+    // The bytes of the header and the four corners: what no budget can
+    // spend on points.
+    const int64_t smallest =
+        budget > 0 ? static_cast<int64_t>(io::EncodePointImage(CornersOnly(image->pixels)).size())
+                   : 0;
     if (budget > 0) {
-      const int64_t smallest = io::EncodePointImage(CornersOnly(image->pixels)).size();
       if (budget < smallest) {
         return InvalidArgument("--bytes " + bytes_text_ + ": a .dpp file of this image takes at "
                                "least " + std::to_string(smallest) + " bytes (header and the "
@@ -149,7 +153,7 @@ class DppCompressCommand final : public Command {
     const bool tiled = image->pixels.cols > tiles_.tile_px || image->pixels.rows > tiles_.tile_px;
     if (tiled) {
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
-      return RunTiled(ctx, image->pixels, gray, budget, o, executor);
+      return RunTiled(ctx, image->pixels, gray, budget, smallest, o, executor);
     }
     StatusOr<dpp::CompressedImage> points =
         dpp::CompressImage(image->pixels, o, executor, callback, &summary);
@@ -158,8 +162,8 @@ class DppCompressCommand final : public Command {
     std::string bytes = io::EncodePointImage(out);
     int resizes = 0;
     if (budget > 0) {
-      PARSIMONY_RETURN_IF_ERROR(FitToBudget(image->pixels, gray, budget, o.model, &*points,
-                                            &out, &bytes, &resizes));
+      PARSIMONY_RETURN_IF_ERROR(FitToBudget(image->pixels, gray, budget, smallest, o.model,
+                                            &*points, &out, &bytes, &resizes));
       if (static_cast<double>(bytes.size()) < 0.9 * budget) {
         std::fprintf(stderr,
                      "parsimony: warning: %s: %zu bytes of --bytes %lld: no further point lowers "
@@ -189,14 +193,14 @@ class DppCompressCommand final : public Command {
   // runs): resizing the merged set would need the whole image's statistics
   // in memory, which is what tiles avoid.
   StatusOr<nlohmann::json> RunTiled(const JobContext& ctx, const cv::Mat& image, bool gray,
-                                    int64_t budget, const dpp::CompressRunOptions& o,
+                                    int64_t budget, int64_t fixed,
+                                    const dpp::CompressRunOptions& o,
                                     ParallelExecutor& executor) const {
     TiledCompressionOptions t;
     t.run = o;
     t.run.model.max_points = -1;
     t.tiles = tiles_;
     t.total_points = o.model.max_points;
-    const int64_t fixed = io::EncodePointImage(CornersOnly(image)).size();
     io::PointImage out;
     std::string bytes;
     int runs = 0;
@@ -264,10 +268,10 @@ class DppCompressCommand final : public Command {
   // count, so each step aims at 0.95 budget with the bytes per point just
   // measured. Below the window with every pixel used is fine; above it the
   // set shrinks one more step at a time until it fits.
-  static Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget,
+  // `fixed`: the bytes of the header and corners.
+  static Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
                             const dpp::CompressionOptions& model, dpp::CompressedImage* points,
                             io::PointImage* out, std::string* bytes, int* resizes) {
-    const int64_t fixed = io::EncodePointImage(CornersOnly(image)).size();
     const int64_t low = static_cast<int64_t>(std::ceil(0.9 * budget));
     for (int step = 0; step < 16; ++step) {
       const int64_t size = static_cast<int64_t>(bytes->size());
