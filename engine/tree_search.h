@@ -79,6 +79,9 @@ class TreeSearch {
     nodes_[0].expanded = true;
     Result result;
     for (auto& c : roots) AddChild(0, std::move(c), &result);
+    // Roots that are complete already (a one-region image) leave nothing
+    // to select.
+    BackPropagate(0);
     result.summary.initial_energy = nodes_[0].value;
     Rng rng(StreamKey{options_.seed, 0, 0, 0, 0x4d435453});  // "MCTS"
 

@@ -439,6 +439,23 @@ SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curv
   return doc;
 }
 
+SvgDocument FilledLayers(int width, int height, const std::vector<Layer>& layers,
+                         const std::string& id_prefix) {
+  SvgDocument doc;
+  doc.width_px = width;
+  doc.height_px = height;
+  for (size_t i = 0; i < layers.size(); ++i) {
+    SvgPath path;
+    path.id = id_prefix + std::to_string(i);
+    path.curves = layers[i].outline;
+    path.fill = layers[i].fill;
+    path.fill_rule = SvgFillRule::kEvenOdd;
+    path.stroke.reset();
+    doc.elements.push_back(path);
+  }
+  return doc;
+}
+
 Status WriteSvg(const std::string& path, const SvgDocument& document,
                 const SvgOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());

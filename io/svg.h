@@ -135,6 +135,12 @@ struct SvgDocument {
 SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
                           const std::string& id_prefix, double stroke_width);
 
+// A document of `layers`, bottom first, each one path with id `id_prefix`
+// + index, its outline filled (even-odd) with its gradient and no stroke:
+// how the clipart command draws its result.
+SvgDocument FilledLayers(int width, int height, const std::vector<Layer>& layers,
+                         const std::string& id_prefix);
+
 // Checks `options` and `document`, then writes ToString() with
 // WriteFileAtomically (its errors apply).
 Status WriteSvg(const std::string& path, const SvgDocument& document,

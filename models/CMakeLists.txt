@@ -1,6 +1,11 @@
 # One folder per model; each model's sources are listed here. Models see
 # images as cv::Mat and return engine geometry: no files, no threads.
 add_library(parsimony_models STATIC
+  clipart/clipart.cc
+  clipart/finalize.cc
+  clipart/layer.cc
+  clipart/search.cc
+  clipart/segmentation.cc
   dpp/compression.cc
   dpp/compression_run.cc
   dpp/compression_steps.cc
@@ -22,4 +27,4 @@ add_library(parsimony::models ALIAS parsimony_models)
 target_include_directories(parsimony_models PUBLIC ${PARSIMONY_ROOT})
 target_link_libraries(parsimony_models PUBLIC
   parsimony::engine ${OpenCV_LIBS} Ceres::ceres CGAL::CGAL)
-target_link_libraries(parsimony_models PRIVATE PkgConfig::FLANN)  # dpp/contour.cc: nearest scribbled colour
+target_link_libraries(parsimony_models PRIVATE PkgConfig::FLANN parsimony_potrace)  # dpp/contour.cc: nearest scribbled colour

@@ -14,6 +14,7 @@ target_link_libraries(parsimony_scheduler PUBLIC
 # The CLI wires models to command names; only it links parsimony::models.
 add_library(parsimony_cli STATIC
   check_command.cc
+  clipart_command.cc
   cli.cc
   commands.cc
   dpp_command.cc

@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "scheduler/check_command.h"
+#include "scheduler/clipart_command.h"
 #include "scheduler/command.h"
 #include "scheduler/dpp_command.h"
 #include "scheduler/dpp_contour_command.h"
@@ -17,6 +18,9 @@ const std::vector<CommandInfo>& JobCommands() {
        ".png", MakeCheckCommand},
       {"sketch", "line drawing to few, long Bézier curves with precise junctions (thesis ch. 4)",
        ".svg", MakeSketchCommand},
+      {"clipart",
+       "colour image to opaque and semi-transparent linear-gradient layers (thesis ch. 5)",
+       ".svg", MakeClipartCommand},
       {"dpp compress", "image to colored Delaunay points, a .dpp file (thesis 6.3.4)", ".dpp",
        MakeDppCompressCommand},
       {"dpp lines", "line network (vessels, roads, grout) as SVG polylines (thesis 6.3.1)", ".svg",

@@ -1,0 +1,347 @@
+#include "models/clipart/segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "engine/rng.h"
+
+namespace parsimony::models::clipart {
+namespace {
+
+// Regions of 4-connected pixels whose neighbours differ by at most `tol` in
+// every channel (floating range: the colour may drift along a gradient).
+cv::Mat GrowRegions(const cv::Mat& image, int tol) {
+  const int w = image.cols, h = image.rows, ch = image.channels();
+  cv::Mat labels(h, w, CV_32S, cv::Scalar(-1));
+  std::vector<int> queue;
+  int next = 0;
+  auto close = [&](int a, int b) {
+    const uint8_t* pa = image.data + static_cast<size_t>(a) * ch;
+    const uint8_t* pb = image.data + static_cast<size_t>(b) * ch;
+    for (int c = 0; c < ch; ++c) {
+      if (std::abs(int{pa[c]} - int{pb[c]}) > tol) return false;
+    }
+    return true;
+  };
+  int* lab = labels.ptr<int>();
+  for (int start = 0; start < w * h; ++start) {
+    if (lab[start] >= 0) continue;
+    lab[start] = next;
+    queue.assign(1, start);
+    for (size_t head = 0; head < queue.size(); ++head) {
+      const int p = queue[head], x = p % w, y = p / w;
+      const int nb[4] = {x > 0 ? p - 1 : -1, x + 1 < w ? p + 1 : -1, y > 0 ? p - w : -1,
+                         y + 1 < h ? p + w : -1};
+      for (int q : nb) {
+        if (q >= 0 && lab[q] < 0 && close(p, q)) {
+          lab[q] = next;
+          queue.push_back(q);
+        }
+      }
+    }
+    ++next;
+  }
+  return labels;
+}
+
+// 255 where every 4-neighbour has the same label.
+cv::Mat NotBoundary(const cv::Mat& labels) {
+  const int w = labels.cols, h = labels.rows;
+  cv::Mat out(h, w, CV_8U, cv::Scalar(255));
+  for (int y = 0; y < h; ++y) {
+    const int* row = labels.ptr<int>(y);
+    const int* below = y + 1 < h ? labels.ptr<int>(y + 1) : nullptr;
+    for (int x = 0; x < w; ++x) {
+      const bool right = x + 1 < w && row[x + 1] != row[x];
+      const bool down = below && below[x] != row[x];
+      if (right) out.at<uint8_t>(y, x) = out.at<uint8_t>(y, x + 1) = 0;
+      if (down) out.at<uint8_t>(y, x) = out.at<uint8_t>(y + 1, x) = 0;
+    }
+  }
+  return out;
+}
+
+cv::Mat Interior(const cv::Mat& labels, int erosion_px) {
+  if (erosion_px == 0) return cv::Mat(labels.size(), CV_8U, cv::Scalar(255));
+  cv::Mat dist;
+  cv::distanceTransform(NotBoundary(labels), dist, cv::DIST_L2, 3);
+  return dist > erosion_px;
+}
+
+// Renumbers labels 0..n-1 in raster order of first appearance.
+int Compact(cv::Mat& labels) {
+  std::map<int, int> ids;
+  int* lab = labels.ptr<int>();
+  for (int i = 0; i < labels.cols * labels.rows; ++i) {
+    auto it = ids.emplace(lab[i], static_cast<int>(ids.size())).first;
+    lab[i] = it->second;
+  }
+  return static_cast<int>(ids.size());
+}
+
+struct Stats {
+  std::vector<int64_t> area, interior;
+  std::vector<Color> sum;
+  std::vector<std::map<int, int64_t>> border;  // neighbour -> shared edges
+};
+
+Stats Measure(const cv::Mat& bgr, const cv::Mat& labels, const cv::Mat& interior, int n) {
+  Stats s;
+  s.area.assign(n, 0);
+  s.interior.assign(n, 0);
+  s.sum.assign(n, Color::Zero());
+  s.border.resize(n);
+  const int w = labels.cols, h = labels.rows;
+  for (int y = 0; y < h; ++y) {
+    const int* row = labels.ptr<int>(y);
+    for (int x = 0; x < w; ++x) {
+      const int l = row[x];
+      ++s.area[l];
+      s.sum[l] += PixelColor(bgr, x, y);
+      if (interior.at<uint8_t>(y, x)) ++s.interior[l];
+      if (x + 1 < w && row[x + 1] != l) {
+        ++s.border[l][row[x + 1]];
+        ++s.border[row[x + 1]][l];
+      }
+      if (y + 1 < h) {
+        const int d = labels.at<int>(y + 1, x);
+        if (d != l) {
+          ++s.border[l][d];
+          ++s.border[d][l];
+        }
+      }
+    }
+  }
+  return s;
+}
+
+// Merges regions that are too small, or too thin to keep a pixel after
+// erosion, into their most similar neighbour, until none is left.
+void MergeSmall(const cv::Mat& bgr, cv::Mat& labels, const SegmentationOptions& o) {
+  const int64_t min_area = std::max<int64_t>(
+      o.min_region_px, static_cast<int64_t>(o.min_region_fraction * labels.total()));
+  for (int pass = 0; pass < 32; ++pass) {
+    const int n = Compact(labels);
+    if (n == 1) return;
+    const Stats s = Measure(bgr, labels, Interior(labels, o.erosion_px), n);
+    auto small = [&](int r) { return s.area[r] < min_area || s.interior[r] == 0; };
+    std::vector<int> target(n);
+    std::iota(target.begin(), target.end(), 0);
+    bool any = false;
+    for (int r = 0; r < n; ++r) {
+      if (!small(r) || s.border[r].empty()) continue;
+      const Color mean = s.sum[r] / s.area[r];
+      int best = -1;
+      double best_d = 1e300;
+      for (const auto& [q, len] : s.border[r]) {
+        // Prefer regions that stay; among small ones only larger ones, so
+        // that merges never form a cycle.
+        const bool ok = !small(q) || s.area[q] > s.area[r] || (s.area[q] == s.area[r] && q < r);
+        if (!ok) continue;
+        const double d = (s.sum[q] / s.area[q] - mean).squaredNorm() + (small(q) ? 10.0 : 0.0);
+        if (d < best_d) {
+          best_d = d;
+          best = q;
+        }
+      }
+      if (best >= 0) {
+        target[r] = best;
+        any = true;
+      }
+    }
+    if (!any) return;
+    auto root = [&](int r) {
+      while (target[r] != r) r = target[r];
+      return r;
+    };
+    int* lab = labels.ptr<int>();
+    for (size_t i = 0; i < labels.total(); ++i) lab[i] = root(lab[i]);
+  }
+}
+
+std::vector<XJunction> FindXJunctions(const Segmentation& seg) {
+  const cv::Mat& labels = seg.labels;
+  const int w = labels.cols, h = labels.rows;
+  const cv::Mat boundary = NotBoundary(labels);
+  std::map<std::array<int, 4>, cv::Point> found;
+  for (int y = 2; y + 2 < h; ++y) {
+    for (int x = 2; x + 2 < w; ++x) {
+      if (boundary.at<uint8_t>(y, x)) continue;
+      std::array<int, 4> set{};
+      int n = 0;
+      bool more = false;
+      for (int dy = -2; dy <= 2 && !more; ++dy) {
+        for (int dx = -2; dx <= 2; ++dx) {
+          const int l = labels.at<int>(y + dy, x + dx);
+          if (std::find(set.begin(), set.begin() + n, l) != set.begin() + n) continue;
+          if (n == 4) {
+            more = true;
+            break;
+          }
+          set[n++] = l;
+        }
+      }
+      if (more || n != 4) continue;
+      std::sort(set.begin(), set.end());
+      found.emplace(set, cv::Point(x, y));
+    }
+  }
+  std::vector<XJunction> out;
+  for (const auto& [set, at] : found) {
+    // Cyclic order by the angle of each region's pixels around the point.
+    std::array<std::pair<double, int>, 4> angle{};
+    for (int k = 0; k < 4; ++k) {
+      double sx = 0, sy = 0;
+      for (int dy = -4; dy <= 4; ++dy) {
+        for (int dx = -4; dx <= 4; ++dx) {
+          const int xx = at.x + dx, yy = at.y + dy;
+          if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
+          if (labels.at<int>(yy, xx) == set[k]) {
+            sx += dx;
+            sy += dy;
+          }
+        }
+      }
+      angle[k] = {std::atan2(sy, sx), set[k]};
+    }
+    std::sort(angle.begin(), angle.end());
+    XJunction j;
+    for (int k = 0; k < 4; ++k) j.regions[k] = angle[k].second;
+    bool cycle = true;
+    for (int k = 0; k < 4 && cycle; ++k) {
+      const auto& nb = seg.neighbours[j.regions[k]];
+      cycle = std::binary_search(nb.begin(), nb.end(), j.regions[(k + 1) % 4]);
+    }
+    if (!cycle) continue;
+    j.at = cv::Point2d(at.x + 0.5, at.y + 0.5);
+    out.push_back(j);
+  }
+  return out;
+}
+
+StatusOr<Segmentation> Finish(const cv::Mat& bgr, cv::Mat labels, const SegmentationOptions& o,
+                              uint64_t seed) {
+  MergeSmall(bgr, labels, o);
+  const int n = Compact(labels);
+  if (n > o.max_regions) {
+    std::ostringstream err;
+    err << "the image segments into " << n << " regions, more than --max-regions "
+        << o.max_regions << ": raise --max-regions, smooth it with --mean-shift, raise "
+        << "--color-tolerance, or give a coarser --segmentation";
+    return InvalidArgument(err.str());
+  }
+  Segmentation seg;
+  seg.width = bgr.cols;
+  seg.height = bgr.rows;
+  seg.frame = Frame(bgr.cols, bgr.rows);
+  seg.labels = labels;
+  seg.interior = Interior(labels, o.erosion_px);
+  const Stats s = Measure(bgr, labels, seg.interior, n);
+  seg.regions.resize(n);
+  seg.neighbours.resize(n);
+  std::vector<std::vector<int>> pixels(n);
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const int l = labels.at<int>(y, x);
+      if (x == 0 || y == 0 || x + 1 == labels.cols || y + 1 == labels.rows) {
+        ++seg.regions[l].image_border_px;
+      }
+      // A region left without interior (nothing to merge into) keeps all
+      // its pixels.
+      if (seg.interior.at<uint8_t>(y, x) || s.interior[l] == 0) {
+        pixels[l].push_back(y * labels.cols + x);
+      }
+    }
+  }
+  Rng rng(StreamKey{seed, 0, 0, 0, 0x5345474d});  // "SEGM"
+  auto draw = [&](const std::vector<int>& from, int count) {
+    std::vector<Sample> out;
+    const int m = static_cast<int>(from.size());
+    if (m <= count) {
+      for (int p : from) {
+        out.push_back({seg.frame.Normalize(p % labels.cols + 0.5, p / labels.cols + 0.5),
+                       PixelColor(bgr, p % labels.cols, p / labels.cols)});
+      }
+      return out;
+    }
+    for (int k = 0; k < count; ++k) {
+      const int p = from[rng.UniformInt(static_cast<uint64_t>(m))];
+      out.push_back({seg.frame.Normalize(p % labels.cols + 0.5, p / labels.cols + 0.5),
+                     PixelColor(bgr, p % labels.cols, p / labels.cols)});
+    }
+    return out;
+  };
+  for (int r = 0; r < n; ++r) {
+    Region& region = seg.regions[r];
+    region.area = s.area[r];
+    region.interior_area = static_cast<int64_t>(pixels[r].size());
+    region.samples = draw(pixels[r], o.search_samples);
+    region.refit_samples = draw(pixels[r], o.refit_samples);
+    region.mean = Color::Zero();
+    for (const Sample& x : region.refit_samples) region.mean += x.color;
+    if (!region.refit_samples.empty()) region.mean /= region.refit_samples.size();
+    for (const auto& [q, len] : s.border[r]) seg.neighbours[r].push_back(q);
+  }
+  seg.xjunctions = FindXJunctions(seg);
+  return seg;
+}
+
+}  // namespace
+
+Status SegmentationOptions::Check() const {
+  std::ostringstream err;
+  if (color_tolerance < 0 || color_tolerance > 255) {
+    err << "SegmentationOptions.color_tolerance = " << color_tolerance << " must be in [0, 255]";
+  } else if (!(min_region_fraction >= 0 && min_region_fraction <= 0.1)) {
+    err << "SegmentationOptions.min_region_fraction = " << min_region_fraction
+        << " must be in [0, 0.1]";
+  } else if (erosion_px < 0 || erosion_px > 16) {
+    err << "SegmentationOptions.erosion_px = " << erosion_px << " must be in [0, 16]";
+  } else if (max_regions < 1) {
+    err << "SegmentationOptions.max_regions = " << max_regions << " must be >= 1";
+  } else if (search_samples < 8 || refit_samples < 8) {
+    err << "SegmentationOptions.search_samples and refit_samples must be >= 8";
+  } else if (!(mean_shift_spatial_px > 0 && mean_shift_color > 0)) {
+    err << "SegmentationOptions.mean_shift radii must be > 0";
+  } else {
+    return Status::Ok();
+  }
+  return InvalidArgument(err.str());
+}
+
+StatusOr<Segmentation> Segment(const cv::Mat& bgr, const SegmentationOptions& options,
+                               uint64_t seed) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  CHECK_EQ(bgr.type(), CV_8UC3);
+  cv::Mat source = bgr;
+  if (options.mean_shift) {
+    cv::pyrMeanShiftFiltering(bgr, source, options.mean_shift_spatial_px, options.mean_shift_color);
+  }
+  if (!source.isContinuous()) source = source.clone();
+  return Finish(bgr, GrowRegions(source, options.color_tolerance), options, seed);
+}
+
+StatusOr<Segmentation> SegmentFromLabels(const cv::Mat& bgr, const cv::Mat& label_image,
+                                         const SegmentationOptions& options, uint64_t seed) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  CHECK_EQ(bgr.type(), CV_8UC3);
+  if (label_image.size() != bgr.size()) {
+    std::ostringstream err;
+    err << "the segmentation is " << label_image.cols << "x" << label_image.rows
+        << " but the image is " << bgr.cols << "x" << bgr.rows
+        << ": give a label image of the image's size";
+    return InvalidArgument(err.str());
+  }
+  if (label_image.depth() != CV_8U) {
+    return InvalidArgument("the segmentation must be an 8-bit image, one colour per region");
+  }
+  return Finish(bgr, GrowRegions(label_image.isContinuous() ? label_image : label_image.clone(), 0),
+                options, seed);
+}
+
+}  // namespace parsimony::models::clipart
