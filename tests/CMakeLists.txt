@@ -3,6 +3,7 @@
 # small generated inputs). `ctest -L unit` runs the quick ones alone.
 
 add_library(parsimony_test_support STATIC
+  support/cliparts.cc
   support/drawings.cc
   support/metrics.cc
   support/networks.cc

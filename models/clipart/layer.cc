@@ -10,19 +10,25 @@
 namespace parsimony::models::clipart {
 namespace {
 
-template <typename T>
-T Clamp01(const T& x) {
-  if (x < T(0)) return T(0);
-  if (x > T(1)) return T(1);
-  return x;
-}
-
-// Colour and opacity of a layer's parameters at normalized (qx, qy).
+// Colour and opacity of a layer's parameters at normalized (qx, qy), not
+// clamped: the fits keep them in [0, 1] with penalty residuals instead, so
+// that the gradient the SVG draws between its two stops is the one fitted
+// (a fit free to saturate a channel would paint outside the range, which
+// the 2-stop gradient cannot show).
 template <typename T>
 void EvalLayer(const T* v, bool opaque, double qx, double qy, T* rgb, T* alpha) {
   const T s = cos(v[0]) * qx + sin(v[0]) * qy;
-  for (int c = 0; c < 3; ++c) rgb[c] = Clamp01(v[1 + c] + v[4 + c] * s);
-  *alpha = opaque ? T(1) : Clamp01(v[7] + v[8] * s);
+  for (int c = 0; c < 3; ++c) rgb[c] = v[1 + c] + v[4 + c] * s;
+  *alpha = opaque ? T(1) : v[7] + v[8] * s;
+}
+
+// How far x is outside [0, 1], times the penalty weight.
+constexpr double kRangeWeight = 4.0;
+template <typename T>
+T OutOfRange(const T& x) {
+  if (x < T(0)) return -kRangeWeight * x;
+  if (x > T(1)) return kRangeWeight * (x - T(1));
+  return T(0);
 }
 
 // Residuals of one region: its samples against the composite of its stack,
@@ -32,17 +38,27 @@ struct StackCost {
   std::vector<bool> opaque;  // per block
   double weight;
 
+  // Residuals per sample: 3 colour errors, then 4 range penalties per layer.
+  int PerSample() const { return 3 + 4 * static_cast<int>(opaque.size()); }
+
   template <typename T>
   bool operator()(T const* const* blocks, T* residuals) const {
+    const int per = PerSample();
     for (size_t i = 0; i < samples->size(); ++i) {
       const Sample& s = (*samples)[i];
+      T* r = residuals + per * i;
       T out[3], rgb[3], a;
       EvalLayer(blocks[0], true, s.q.x(), s.q.y(), out, &a);
+      for (int c = 0; c < 3; ++c) r[3 + c] = OutOfRange(out[c]);
+      r[6] = T(0);
       for (size_t b = 1; b < opaque.size(); ++b) {
         EvalLayer(blocks[b], opaque[b], s.q.x(), s.q.y(), rgb, &a);
+        T* p = r + 3 + 4 * b;
+        for (int c = 0; c < 3; ++c) p[c] = OutOfRange(rgb[c]);
+        p[3] = OutOfRange(a);
         for (int c = 0; c < 3; ++c) out[c] = a * rgb[c] + (T(1) - a) * out[c];
       }
-      for (int c = 0; c < 3; ++c) residuals[3 * i + c] = weight * (out[c] - s.color[c]);
+      for (int c = 0; c < 3; ++c) r[c] = weight * (out[c] - s.color[c]);
     }
     return true;
   }
@@ -53,15 +69,20 @@ struct OverCost {
   const std::vector<Sample>* samples;
   const std::vector<Color>* background;
 
+  static constexpr int kPerSample = 7;  // 3 colour errors, 4 range penalties
+
   template <typename T>
   bool operator()(const T* v, T* residuals) const {
     for (size_t i = 0; i < samples->size(); ++i) {
       const Sample& s = (*samples)[i];
+      T* r = residuals + kPerSample * i;
       T rgb[3], a;
       EvalLayer(v, false, s.q.x(), s.q.y(), rgb, &a);
       for (int c = 0; c < 3; ++c) {
-        residuals[3 * i + c] = a * rgb[c] + (T(1) - a) * (*background)[i][c] - s.color[c];
+        r[c] = a * rgb[c] + (T(1) - a) * (*background)[i][c] - s.color[c];
+        r[3 + c] = OutOfRange(rgb[c]);
       }
+      r[6] = OutOfRange(a);
     }
     return true;
   }
@@ -178,8 +199,10 @@ LayerParams FitTransparent(const std::vector<Sample>& samples, const std::vector
   CHECK_EQ(samples.size(), background.size());
   std::vector<LayerParams> starts;
   if (initial) starts.push_back(*initial);
-  // Opacity guesses; for each, the mean colour that explains the samples.
-  for (double a : {0.3, 0.6, 0.9}) {
+  // An opacity guess and the mean colour that explains the samples with it
+  // (over one background colour and opacity trade off; the layer's later
+  // regions decide, when it is refitted there).
+  for (double a : {0.5}) {
     Color c = Color::Zero();
     for (size_t i = 0; i < samples.size(); ++i) {
       c += (samples[i].color - (1 - a) * background[i]) / a;
@@ -197,7 +220,7 @@ LayerParams FitTransparent(const std::vector<Sample>& samples, const std::vector
   for (LayerParams l : starts) {
     l.opaque = false;
     auto* cost = new ceres::AutoDiffCostFunction<OverCost, ceres::DYNAMIC, LayerParams::kSize>(
-        new OverCost{&samples, &background}, static_cast<int>(3 * samples.size()));
+        new OverCost{&samples, &background}, static_cast<int>(OverCost::kPerSample * samples.size()));
     ceres::Problem problem;
     problem.AddResidualBlock(cost, nullptr, l.v.data());
     ceres::Solver::Summary summary;
@@ -315,7 +338,7 @@ void RefitLayers(std::vector<LayerParams>& layers, const std::vector<int>& free,
       cost->AddParameterBlock(LayerParams::kSize);
       blocks.push_back(layers[stack[b]].v.data());
     }
-    cost->SetNumResiduals(static_cast<int>(3 * samples[r]->size()));
+    cost->SetNumResiduals(static_cast<int>(functor->PerSample() * samples[r]->size()));
     problem.AddResidualBlock(cost, nullptr, blocks);
     for (int l : stack) added[l] = true;
   }
@@ -330,7 +353,16 @@ void RefitLayers(std::vector<LayerParams>& layers, const std::vector<int>& free,
   }
   if (problem.NumResidualBlocks() == 0) return;
   ceres::Solver::Summary summary;
-  ceres::Solve(SolverOptions(max_iterations), &problem, &summary);
+  ceres::Solver::Options o = SolverOptions(max_iterations);
+  // Each region's rows touch only its own stack's layers: the normal
+  // equations are sparse, and a dense QR of the whole Jacobian would cost
+  // (rows x all parameters²) per iteration.
+  o.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ||
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::EIGEN_SPARSE)) {
+    o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  }
+  ceres::Solve(o, &problem, &summary);
 }
 
 }  // namespace parsimony::models::clipart

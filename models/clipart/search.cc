@@ -166,10 +166,14 @@ class Searcher {
       s2.push_back(t);
       if (!Drawable(c, s1) || !Drawable(c, s2) || !Drawable(c, *sa) || !Drawable(c, *sb)) continue;
       const std::pair<int, const Stack*> roles[4] = {{ra, &*sa}, {rb, &*sb}, {rt1, &s1}, {rt2, &s2}};
+      std::vector<int> added;
       for (const auto& [r, s] : roles) {
-        if (!c.Visited(r)) Assign(c, r, *s);
+        if (!c.Visited(r)) {
+          Assign(c, r, *s);
+          added.push_back(r);
+        }
       }
-      Refit(c, extended);
+      Refit(c, extended, added);
       out.push_back(Make(std::move(c)));
     }
     return out;
@@ -205,10 +209,12 @@ class Searcher {
         {
           Decomposition c = d;
           Assign(c, r, s);
-          Refit(c, subset);
+          Refit(c, subset, {r});
           out.push_back(Make(std::move(c)));
         }
-        if (!opaque_only) {
+        // A new layer over at most one known semi-transparent one: deeper
+        // stacks under a new layer are rare and each costs a nonlinear fit.
+        if (!opaque_only && subset.size() <= 1) {
           Decomposition c = d;
           const int t = NewOver(c, r, s);
           Stack st = s;
@@ -218,7 +224,7 @@ class Searcher {
             st.push_back(t);
           }
           Assign(c, r, st);
-          Refit(c, subset);
+          Refit(c, subset, {r});
           out.push_back(Make(std::move(c)));
         }
       }
@@ -226,7 +232,7 @@ class Searcher {
       Stack s{NewOpaque(c, r, subset)};
       s.insert(s.end(), subset.begin(), subset.end());
       Assign(c, r, s);
-      Refit(c, subset);
+      Refit(c, subset, {r});
       out.push_back(Make(std::move(c)));
     }
     return out;
@@ -314,13 +320,27 @@ class Searcher {
   // semi-transparent layer that reaches a new region is refitted on all of
   // its regions: its opacity was guessed from one background, the new
   // region shows it over another, which is what determines it.
-  void Refit(Decomposition& c, const std::vector<int>& extended) const {
+  // Only when the new regions show it over a base it was not seen over: over
+  // the same base its fit cannot change.
+  void Refit(Decomposition& c, const std::vector<int>& extended, const std::vector<int>& added) const {
     std::vector<int> free;
     if (o_.refit_all) {
       for (size_t l = 0; l < c.layers.size(); ++l) free.push_back(static_cast<int>(l));
     } else {
       for (int l : extended) {
-        if (!c.layers[l].opaque) free.push_back(l);
+        if (c.layers[l].opaque) continue;
+        std::vector<int> old_bases, new_bases;
+        for (size_t r = 0; r < c.stacks.size(); ++r) {
+          const Stack& s = c.stacks[r];
+          if (std::find(s.begin(), s.end(), l) == s.end()) continue;
+          const bool is_new = std::find(added.begin(), added.end(), static_cast<int>(r)) != added.end();
+          (is_new ? new_bases : old_bases).push_back(s[0]);
+        }
+        bool unseen = false;
+        for (int b : new_bases) {
+          unseen = unseen || std::find(old_bases.begin(), old_bases.end(), b) == old_bases.end();
+        }
+        if (unseen) free.push_back(l);
       }
     }
     if (free.empty()) return;
@@ -494,7 +514,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
   for (const Region& region : seg.regions) samples.push_back(&region.refit_samples);
   std::vector<int> all;
   for (size_t l = 0; l < d.layers.size(); ++l) all.push_back(static_cast<int>(l));
-  RefitLayers(d.layers, all, d.stacks, samples, 50);
+  RefitLayers(d.layers, all, d.stacks, samples, 30);
   for (size_t l = 0; l < d.layers.size(); ++l) {
     LayerParams& layer = d.layers[l];
     if (layer.opaque) continue;

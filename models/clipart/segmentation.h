@@ -27,7 +27,7 @@ namespace parsimony::models::clipart {
 struct SegmentationOptions {
   // Largest per-channel difference (8-bit levels) between 4-neighbours of
   // one region. Range: [0, 255].
-  int color_tolerance = 10;
+  int color_tolerance = 4;
   // Smooth with mean shift first (photographs); spatial and colour radii.
   bool mean_shift = false;
   double mean_shift_spatial_px = 6;
@@ -43,7 +43,7 @@ struct SegmentationOptions {
   int max_regions = 400;
   // Pixel samples per region for the tree search, and for the final refit.
   int search_samples = 192;
-  int refit_samples = 768;
+  int refit_samples = 512;
 
   Status Check() const;
 };

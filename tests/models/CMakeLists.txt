@@ -1,2 +1,3 @@
+add_subdirectory(clipart)
 add_subdirectory(sketch)
 add_subdirectory(dpp)
