@@ -422,6 +422,66 @@ class Searcher {
   std::map<std::pair<int, int>, PolynomialField> poly_;
 };
 
+// Removes layer `id` (in no stack any more), renumbering the rest.
+void RemoveLayer(Decomposition& d, int id) {
+  d.layers.erase(d.layers.begin() + id);
+  d.order.erase(std::find(d.order.begin(), d.order.end(), id));
+  for (int& l : d.order) l -= l > id;
+  for (Stack& s : d.stacks) {
+    for (int& l : s) l -= l > id;
+  }
+}
+
+bool InStack(const Stack& s, int l) { return std::find(s.begin(), s.end(), l) != s.end(); }
+
+// Greedy merges of two layers of the same kind whose domains touch, each
+// kept when the merged layer (refitted on both domains) lowers U. The tree
+// search adds one region at a time and re-uses layers without refitting,
+// so a shape seen first from two sides can end as two layers of almost the
+// same gradient; this is where simplicity gets them back.
+void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& o) {
+  std::vector<const std::vector<Sample>*> samples;
+  for (const Region& region : seg.regions) samples.push_back(&region.samples);
+  double best = Energy(d, seg, o).total;
+  for (bool merged = true; merged;) {
+    merged = false;
+    const int n = static_cast<int>(d.layers.size());
+    for (int a = 0; a < n && !merged; ++a) {
+      for (int b = a + 1; b < n && !merged; ++b) {
+        if (d.layers[a].opaque != d.layers[b].opaque) continue;
+        bool touch = false;
+        for (size_t r = 0; r < d.stacks.size() && !touch; ++r) {
+          if (!InStack(d.stacks[r], a)) continue;
+          for (int q : seg.neighbours[r]) touch = touch || InStack(d.stacks[q], b);
+        }
+        if (!touch) continue;
+        Decomposition c = d;
+        bool drawable = true;
+        for (Stack& s : c.stacks) {
+          if (!InStack(s, b)) continue;
+          std::replace(s.begin(), s.end(), b, a);
+          std::sort(s.begin(), s.end(),
+                    [&](int x, int y) { return Position(c, x) < Position(c, y); });
+          s.erase(std::unique(s.begin(), s.end()), s.end());
+          drawable = drawable && Drawable(c, s);
+        }
+        if (!drawable) continue;
+        RemoveLayer(c, b);
+        RefitLayers(c.layers, {a}, c.stacks, samples, 2 * o.lm_iterations);
+        for (size_t r = 0; r < c.stacks.size(); ++r) {
+          if (c.Visited(r)) c.error[r] = StackError(Pointers(c, c.stacks[r]), seg.regions[r].samples);
+        }
+        const double e = Energy(c, seg, o).total;
+        if (e < best) {
+          best = e;
+          d = std::move(c);
+          merged = true;
+        }
+      }
+    }
+  }
+}
+
 }  // namespace
 
 Status SearchOptions::Check() const {
@@ -507,6 +567,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
   out.found = true;
   out.summary = results[best].summary;
   Decomposition d = results[best].best;
+  MergeLayers(d, seg, options);
 
   // Final joint refit of every layer on the denser samples, then layers
   // whose opacity reached 1 become opaque (5.1: above 0.999).
