@@ -18,6 +18,7 @@ PACKAGES=(
   libboost-dev                          # tests: chi-square distribution
   nlohmann-json3-dev                    # JSON reports, journals, constraint files
   librsvg2-bin                          # tests render SVG with rsvg-convert
+  chromium                              # tests: SVG renders the same in a browser
 )
 
 missing=()

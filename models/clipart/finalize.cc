@@ -2,8 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <memory>
 #include <sstream>
 
@@ -112,16 +110,6 @@ LinearGradient GradientOver(const LayerParams& l, const cv::Mat& mask, const Fra
   g.p0 = centre + frame.scale * lo * o;
   g.p1 = centre + frame.scale * hi * o;
   const Color c0 = l.ColorAt(lo), c1 = l.ColorAt(hi);
-  if (std::getenv("CLIPART_DEBUG")) {
-    for (double s : {lo, hi}) {
-      for (int k = 0; k < 3; ++k) {
-        const double v = l.v[1 + k] + l.v[4 + k] * s;
-        if (v < -0.02 || v > 1.02) fprintf(stderr, "clamped colour %f (opaque %d)\n", v, l.opaque);
-      }
-      const double a = l.v[7] + l.v[8] * s;
-      if (!l.opaque && (a < -0.02 || a > 1.02)) fprintf(stderr, "clamped alpha %f\n", a);
-    }
-  }
   g.from = {c0[0], c0[1], c0[2], l.AlphaAt(lo)};
   g.to = {c1[0], c1[1], c1[2], l.AlphaAt(hi)};
   *min_alpha = std::min(g.from.a, g.to.a);

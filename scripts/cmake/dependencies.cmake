@@ -17,6 +17,7 @@ if(BUILD_TESTING)
   find_package(GTest REQUIRED)                                             # libgtest-dev
   find_package(Boost 1.70 REQUIRED)                                        # libboost-dev (chi-square in tests)
   find_program(RSVG_CONVERT rsvg-convert REQUIRED)                         # librsvg2-bin
+  find_program(CHROMIUM chromium REQUIRED)                                 # chromium (clipart SVG renders alike)
 endif()
 
 # Used by the models (sketch fitting, Delaunay point processes, region outlines).

@@ -7,6 +7,10 @@ parsimony_add_test(NAME flags_test SOURCE flags_test.cc LABEL unit LIBS parsimon
 parsimony_add_test(NAME cli_test SOURCE cli_test.cc LABEL integration
                    LIBS parsimony::io nlohmann_json::nlohmann_json)
 add_dependencies(cli_test parsimony)
+parsimony_add_test(NAME clipart_cli_test SOURCE clipart_cli_test.cc LABEL integration
+                   LIBS parsimony::io nlohmann_json::nlohmann_json)
+target_compile_definitions(clipart_cli_test PRIVATE PARSIMONY_CHROMIUM="${CHROMIUM}")
+add_dependencies(clipart_cli_test parsimony)
 parsimony_add_test(NAME dpp_cli_test SOURCE dpp_cli_test.cc LABEL integration
                    LIBS parsimony::io nlohmann_json::nlohmann_json)
 add_dependencies(dpp_cli_test parsimony)
