@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# The main job: vectorizes every drawing in examples/ into out/sketch/
-# (SVG + JSON report each), after checking every image as the models load
-# it (out/check/). Sets up and builds first (quick when done already).
+# The main job: vectorizes every drawing in examples/ into out/sketch/ and
+# every clipart in examples/clipart/ into out/clipart/ (SVG + JSON report
+# each), after checking every image as the models load it (out/check/). Sets up and builds first (quick when done already).
 # Rerunning resumes: inputs already in a journal are skipped.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -9,5 +9,6 @@ scripts/setup.sh
 BIN=build/scheduler/parsimony
 mkdir -p out
 "$BIN" batch check examples/ -o out/check "$@"
-"$BIN" batch sketch examples/ -o out/sketch "$@"
-echo "run: results in out/sketch/ (SVG curves, JSON reports) and out/check/"
+"$BIN" batch sketch examples/*.png -o out/sketch "$@"
+"$BIN" batch clipart examples/clipart/ -o out/clipart "$@"
+echo "run: results in out/sketch/ (SVG curves), out/clipart/ (SVG layers), JSON reports beside them, and out/check/"

@@ -357,9 +357,12 @@ void RefitLayers(std::vector<LayerParams>& layers, const std::vector<int>& free,
   // Each region's rows touch only its own stack's layers: the normal
   // equations are sparse, and a dense QR of the whole Jacobian would cost
   // (rows x all parameters²) per iteration.
+  // (The sparse solver's symbolic analysis costs more than it saves on the
+  // few layers refitted during the search.)
   o.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  if (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ||
-      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::EIGEN_SPARSE)) {
+  if (free.size() > 6 &&
+      (ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ||
+       ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::EIGEN_SPARSE))) {
     o.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   }
   ceres::Solve(o, &problem, &summary);

@@ -37,7 +37,11 @@ struct SearchOptions {
   // Selection keeps the k lowest-energy children (5.2.1). Range: >= 1.
   int k_best = 2;
   // Temperature of the selection probabilities exp(-U / T). Range: > 0.
-  double selection_temperature = 1.0;
+  // The thesis' T = 1 is near uniform at this energy scale (siblings differ
+  // by ~0.05): the search then widens every level and rarely completes a
+  // leaf (one emoji: 22,265 nodes, 75 s); 0.1 descends (3,321 nodes, 9 s,
+  // SSIM 0.980 against 0.978, and better on the generated cliparts).
+  double selection_temperature = 0.1;
   // Use the X-junction generator and X-junction roots (5.2.2, 5.2.5).
   bool use_xjunctions = true;
   // Refit every layer at every node instead of re-using the parent's
