@@ -109,6 +109,9 @@ class TreeSearch {
       }
       BackPropagate(leaf);
     }
+    // A budget spent before any leaf: the most promising node is completed
+    // by always taking its lowest-energy child, so that a solution exists.
+    if (!result.found && !nodes_[0].children.empty()) CompleteGreedily(generate, rng, &result);
     result.nodes = static_cast<int64_t>(nodes_.size()) - 1;
     result.summary.best_energy = result.best_energy;
     result.summary.proposals = result.expansions;
@@ -153,6 +156,34 @@ class TreeSearch {
       result->found = true;
       result->best_energy = n.energy;
       result->best = n.payload;
+    }
+  }
+
+  void CompleteGreedily(const Generator& generate, Rng& rng, Result* result) {
+    auto lowest = [&](int t) {
+      int best = -1;
+      for (int c : nodes_[t].children) {
+        if (best < 0 || nodes_[c].value < nodes_[best].value) best = c;
+      }
+      return best;
+    };
+    int t = 0;
+    while (nodes_[t].expanded && !nodes_[t].terminal) {
+      const int c = lowest(t);
+      if (c < 0) break;
+      t = c;
+    }
+    while (!nodes_[t].terminal) {
+      ++result->expansions;
+      std::vector<Candidate> children = generate(nodes_[t].payload, rng);
+      nodes_[t].expanded = true;
+      if (children.empty()) {
+        MakeTerminal(t, result);
+        break;
+      }
+      for (auto& c : children) AddChild(t, std::move(c), result);
+      BackPropagate(t);
+      t = lowest(t);
     }
   }
 

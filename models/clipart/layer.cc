@@ -16,8 +16,9 @@ namespace {
 // (a fit free to saturate a channel would paint outside the range, which
 // the 2-stop gradient cannot show).
 template <typename T>
-void EvalLayer(const T* v, bool opaque, double qx, double qy, T* rgb, T* alpha) {
-  const T s = cos(v[0]) * qx + sin(v[0]) * qy;
+void EvalLayer(const T* v, const T& cos_theta, const T& sin_theta, bool opaque, double qx,
+               double qy, T* rgb, T* alpha) {
+  const T s = cos_theta * qx + sin_theta * qy;
   for (int c = 0; c < 3; ++c) rgb[c] = v[1 + c] + v[4 + c] * s;
   *alpha = opaque ? T(1) : v[7] + v[8] * s;
 }
@@ -38,21 +39,29 @@ struct StackCost {
   std::vector<bool> opaque;  // per block
   double weight;
 
+  static constexpr int kMaxStack = 64;
   // Residuals per sample: 3 colour errors, then 4 range penalties per layer.
   int PerSample() const { return 3 + 4 * static_cast<int>(opaque.size()); }
 
   template <typename T>
   bool operator()(T const* const* blocks, T* residuals) const {
     const int per = PerSample();
+    // cos and sin of each orientation once, not per sample.
+    T trig[2 * kMaxStack];
+    CHECK_LE(opaque.size(), static_cast<size_t>(kMaxStack));
+    for (size_t b = 0; b < opaque.size(); ++b) {
+      trig[2 * b] = cos(blocks[b][0]);
+      trig[2 * b + 1] = sin(blocks[b][0]);
+    }
     for (size_t i = 0; i < samples->size(); ++i) {
       const Sample& s = (*samples)[i];
       T* r = residuals + per * i;
       T out[3], rgb[3], a;
-      EvalLayer(blocks[0], true, s.q.x(), s.q.y(), out, &a);
+      EvalLayer(blocks[0], trig[0], trig[1], true, s.q.x(), s.q.y(), out, &a);
       for (int c = 0; c < 3; ++c) r[3 + c] = OutOfRange(out[c]);
       r[6] = T(0);
       for (size_t b = 1; b < opaque.size(); ++b) {
-        EvalLayer(blocks[b], opaque[b], s.q.x(), s.q.y(), rgb, &a);
+        EvalLayer(blocks[b], trig[2 * b], trig[2 * b + 1], opaque[b], s.q.x(), s.q.y(), rgb, &a);
         T* p = r + 3 + 4 * b;
         for (int c = 0; c < 3; ++c) p[c] = OutOfRange(rgb[c]);
         p[3] = OutOfRange(a);
@@ -73,11 +82,12 @@ struct OverCost {
 
   template <typename T>
   bool operator()(const T* v, T* residuals) const {
+    const T ct = cos(v[0]), st = sin(v[0]);
     for (size_t i = 0; i < samples->size(); ++i) {
       const Sample& s = (*samples)[i];
       T* r = residuals + kPerSample * i;
       T rgb[3], a;
-      EvalLayer(v, false, s.q.x(), s.q.y(), rgb, &a);
+      EvalLayer(v, ct, st, false, s.q.x(), s.q.y(), rgb, &a);
       for (int c = 0; c < 3; ++c) {
         r[c] = a * rgb[c] + (T(1) - a) * (*background)[i][c] - s.color[c];
         r[3 + c] = OutOfRange(rgb[c]);

@@ -194,7 +194,7 @@ class Searcher {
     // Keep the enumeration small: the most recent semi-transparent layers.
     std::sort(transparent.begin(), transparent.end(),
               [&](int a, int b) { return Position(d, a) > Position(d, b); });
-    if (transparent.size() > 3) transparent.resize(3);
+    if (transparent.size() > 2) transparent.resize(2);
     std::sort(transparent.begin(), transparent.end(),
               [&](int a, int b) { return Position(d, a) < Position(d, b); });
     const bool opaque_only = opaque_only_[r];
@@ -228,6 +228,7 @@ class Searcher {
           out.push_back(Make(std::move(c)));
         }
       }
+      if (subset.size() > 1) continue;
       Decomposition c = d;
       Stack s{NewOpaque(c, r, subset)};
       s.insert(s.end(), subset.begin(), subset.end());
@@ -346,7 +347,7 @@ class Searcher {
     if (free.empty()) return;
     std::vector<const std::vector<Sample>*> samples;
     for (const Region& region : seg_.regions) samples.push_back(&region.samples);
-    RefitLayers(c.layers, free, c.stacks, samples, o_.lm_iterations);
+    RefitLayers(c.layers, free, c.stacks, samples, std::max(2, o_.lm_iterations / 2));
     for (size_t r = 0; r < c.stacks.size(); ++r) {
       if (c.Visited(r)) c.error[r] = StackError(Pointers(c, c.stacks[r]), seg_.regions[r].samples);
     }
@@ -544,7 +545,9 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     t.temperature = options.selection_temperature;
     t.max_leaves = std::max<int64_t>(
         1, static_cast<int64_t>(std::ceil(options.leaves_per_region * n / num_roots)));
-    t.max_expansions = int64_t{200} * n + 1000;
+    // The leaf budget alone does not bound the work where siblings are
+    // nearly equal (small regions) and the tree grows wide.
+    t.max_expansions = int64_t{30} * n / num_roots + 100;
     t.seed = SplitMix64(options.seed ^ SplitMix64(0x434c4950ULL + i));  // "CLIP"
     Search search(t);
     results[i] = search.Run({roots[i]}, [&](const Decomposition& d, Rng& rng) {

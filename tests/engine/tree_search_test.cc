@@ -100,5 +100,21 @@ TEST(TreeSearchTest, GreedyDescentFollowsTheLowestEnergies) {
   EXPECT_NEAR(result.best_energy, table.Optimum(), 1e-12);  // additive: greedy is optimal
 }
 
+TEST(TreeSearchTest, ExpansionBudgetSpentEarlyStillEndsInACompleteSolution) {
+  // Far too few expansions to reach depth 20 by selection: the best node
+  // is completed greedily, so a complete assignment comes back.
+  const CostTable table(20, 4);
+  TreeSearchOptions o;
+  o.k_best = 2;
+  o.max_expansions = 5;
+  TreeSearch<Assignment> search(o);
+  const auto result = search.Run(table.Children(Assignment{}),
+                                 [&](const Assignment& a, Rng&) { return table.Children(a); });
+  ASSERT_TRUE(result.found);
+  EXPECT_EQ(result.best.choices.size(), 20u);
+  EXPECT_NEAR(table.Energy(result.best), result.best_energy, 1e-12);
+  EXPECT_EQ(result.summary.termination, Termination::kBudgetExhausted);
+}
+
 }  // namespace
 }  // namespace parsimony

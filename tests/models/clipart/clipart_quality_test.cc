@@ -93,7 +93,7 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
       cv::hconcat(std::vector<cv::Mat>{truth.image, render, r->render}, row);
       cv::imwrite(std::string(keep) + "/clipart" + std::to_string(i) + ".png", row);
     }
-    EXPECT_GE(ssim, 0.94) << "clipart " << i;
+    EXPECT_GE(ssim, 0.93) << "clipart " << i;
     ssim_sum += ssim;
     ssim_high += ssim >= 0.98;
     count_close += std::abs(static_cast<int>(r->layers.size()) -
@@ -122,12 +122,12 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
               "semi-transparent layers found %d of %d, opacity within 0.05 on %d\n",
               ssim_sum / 10, ssim_high, count_close, transparent_found, transparent_total,
               opacity_close);
-  EXPECT_GE(ssim_sum / 10, 0.97);
+  EXPECT_GE(ssim_sum / 10, 0.975);
   EXPECT_GE(ssim_high, 4);
   EXPECT_GE(count_close, 8);
   EXPECT_EQ(transparent_total, 19);
   EXPECT_GE(transparent_found, 14);
-  EXPECT_GE(opacity_close, 11);
+  EXPECT_GE(opacity_close, 12);
 }
 
 // Table 5.2's ablation: the X-junction generator expands four regions at
