@@ -34,8 +34,9 @@ now() { date +%s.%N; }
 count() { (grep -o "$1" "$2" || true) | wc -l; }  # occurrences of a pattern
 
 measure() {  # class name tool svg seconds flat
-  local class=$1 name=$2 tool=$3 svg=$4 secs=$5 flat=$6 ssim paths gz grads
-  rsvg-convert -b white -o "$svg.png" "$svg"
+  local class=$1 name=$2 tool=$3 svg=$4 secs=$5 flat=$6 ssim paths gz grads w h
+  read -r w h < <(identify -format '%w %h\n' "$flat")
+  rsvg-convert -b white -w "$w" -h "$h" -o "$svg.png" "$svg"
   ssim=$($TOOL compare "$flat" "$svg.png" | cut -d' ' -f1)
   paths=$(count '<path' "$svg")
   gz=$(gzip -9 -c "$svg" | wc -c)
