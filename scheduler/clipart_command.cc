@@ -181,6 +181,9 @@ class ClipartCommand final : public Command {
         {"run", RunReport(result->summary)},
         {"timings_s", {{"segment", result->segment_seconds},
                        {"search", result->search_seconds},
+                       {"search_tree", result->tree_seconds},
+                       {"search_merge", result->merge_seconds},
+                       {"search_refit", result->refit_seconds},
                        {"finalize", result->finalize_seconds}}}};
   }
 

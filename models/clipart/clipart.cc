@@ -61,6 +61,9 @@ StatusOr<ClipartResult> VectorizeClipart(const cv::Mat& bgr, const cv::Mat& labe
   out.leaves = found->leaves;
   out.expansions = found->expansions;
   out.summary = found->summary;
+  out.tree_seconds = found->tree_seconds;
+  out.merge_seconds = found->merge_seconds;
+  out.refit_seconds = found->refit_seconds;
 
   t = std::chrono::steady_clock::now();
   FinalizeOptions finalize = options.finalize;

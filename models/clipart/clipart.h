@@ -51,6 +51,8 @@ struct ClipartResult {
   cv::Mat render;  // the layers rasterized (8-bit BGR), for reports
   RunSummary summary;
   double segment_seconds = 0, search_seconds = 0, finalize_seconds = 0;
+  // Parts of search_seconds: the tree, the merge, the final refit.
+  double tree_seconds = 0, merge_seconds = 0, refit_seconds = 0;
 };
 
 // `bgr`: 8-bit, 3 channels. `label_image`: empty for automatic

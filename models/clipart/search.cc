@@ -570,7 +570,14 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
   out.found = true;
   out.summary = results[best].summary;
   Decomposition d = results[best].best;
+  auto seconds_since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
+  out.tree_seconds = seconds_since(start);
+  auto t = std::chrono::steady_clock::now();
   MergeLayers(d, seg, options);
+  out.merge_seconds = seconds_since(t);
+  t = std::chrono::steady_clock::now();
 
   // Final joint refit of every layer on the denser samples, then layers
   // whose opacity reached 1 become opaque (5.1: above 0.999).
@@ -624,6 +631,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     compact.error[r] = StackError(Pointers(compact, compact.stacks[r]), seg.regions[r].refit_samples);
   }
   out.best = std::move(compact);
+  out.refit_seconds = seconds_since(t);
   out.terms = Energy(out.best, seg, options);
   out.summary.best_energy = out.terms.total;
   out.summary.proposals = out.expansions;

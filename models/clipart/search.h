@@ -90,6 +90,9 @@ struct SearchResult {
   int64_t expansions = 0;
   bool found = false;
   RunSummary summary;
+  // Seconds of the tree search, the merge of touching layers, and the final
+  // joint refit.
+  double tree_seconds = 0, merge_seconds = 0, refit_seconds = 0;
 };
 
 // Runs the search from every root concurrently on `executor` (each root a
