@@ -25,6 +25,11 @@ if(PARSIMONY_SANITIZE)
            --gtest_filter=*DevNull*:*DevFull*:*Fifo*:*Symlink*:*OutputIsInput*:*Jpeg*:*TruncatedPng*:*TruncatedBmp*:*HexRefused*:*LambdaOutOfRange*:*HeaderAboveOpenCvLimit*)
   set_tests_properties(safety_sanitize_test PROPERTIES LABELS sanitize TIMEOUT 600
     ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
+  # The clipart model end to end (segmentation, Ceres fits, tree search,
+  # potrace) through the sanitized CLI.
+  add_test(NAME clipart_cli_sanitize_test COMMAND clipart_cli_test)
+  set_tests_properties(clipart_cli_sanitize_test PROPERTIES LABELS sanitize TIMEOUT 600
+    ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1:abort_on_error=1;UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1")
 endif()
 # dpp compress --bytes: the window and quality growing with the budget.
 parsimony_add_test(NAME rate_control_test SOURCE rate_control_test.cc LABEL quality TIMEOUT 600)
