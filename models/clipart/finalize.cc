@@ -11,12 +11,6 @@
 namespace parsimony::models::clipart {
 namespace {
 
-std::vector<const LayerParams*> StackOf(const Decomposition& d, int region) {
-  std::vector<const LayerParams*> out;
-  for (int l : d.stacks[region]) out.push_back(&d.layers[l]);
-  return out;
-}
-
 // Border pixels (outside every region's interior) to the region, among
 // those within the erosion radius, whose stack fits them best.
 cv::Mat AssignBorders(const cv::Mat& bgr, const Segmentation& seg, const Decomposition& d,
@@ -24,7 +18,7 @@ cv::Mat AssignBorders(const cv::Mat& bgr, const Segmentation& seg, const Decompo
   cv::Mat out = seg.labels.clone();
   const int w = seg.width, h = seg.height;
   std::vector<std::vector<const LayerParams*>> stacks(seg.regions.size());
-  for (size_t r = 0; r < seg.regions.size(); ++r) stacks[r] = StackOf(d, static_cast<int>(r));
+  for (size_t r = 0; r < seg.regions.size(); ++r) stacks[r] = d.Layers(d.stacks[r]);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       if (seg.interior.at<uint8_t>(y, x)) continue;
@@ -69,20 +63,17 @@ cv::Mat LayerMask(const cv::Mat& labels, const std::vector<bool>& has) {
 // Holes of an opaque layer whose every pixel shows an opaque layer above
 // it become part of it.
 void ExtendUnder(cv::Mat& mask, const cv::Mat& labels, const Decomposition& d, int layer) {
-  const int pos = static_cast<int>(std::find(d.order.begin(), d.order.end(), layer) - d.order.begin());
+  const int pos = d.Position(layer);
   cv::Mat outside = mask == 0, components;
   const int n = cv::connectedComponents(outside, components, 4, CV_32S);
   std::vector<bool> ok(n, true);
   ok[0] = false;  // the layer itself
-  auto position = [&](int l) {
-    return static_cast<int>(std::find(d.order.begin(), d.order.end(), l) - d.order.begin());
-  };
   for (int y = 0; y < mask.rows; ++y) {
     for (int x = 0; x < mask.cols; ++x) {
       const int c = components.at<int>(y, x);
       if (c == 0 || !ok[c]) continue;
       const bool edge = x == 0 || y == 0 || x + 1 == mask.cols || y + 1 == mask.rows;
-      if (edge || position(d.stacks[labels.at<int>(y, x)][0]) < pos) ok[c] = false;
+      if (edge || d.Position(d.stacks[labels.at<int>(y, x)][0]) < pos) ok[c] = false;
     }
   }
   for (int y = 0; y < mask.rows; ++y) {
@@ -195,7 +186,7 @@ StatusOr<Finalized> FinalizeLayers(const cv::Mat& bgr, const Segmentation& seg,
   out.render = cv::Mat(bgr.size(), CV_8UC3);
   for (int y = 0; y < bgr.rows; ++y) {
     for (int x = 0; x < bgr.cols; ++x) {
-      const Color c = Composite(StackOf(d, out.labels.at<int>(y, x)),
+      const Color c = Composite(d.Layers(d.stacks[out.labels.at<int>(y, x)]),
                                 seg.frame.Normalize(x + 0.5, y + 0.5));
       out.render.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(255 * c[2]),
                                                  cv::saturate_cast<uint8_t>(255 * c[1]),

@@ -204,66 +204,62 @@ LayerParams FitOpaque(const std::vector<Sample>& samples,
   return out;
 }
 
-LayerParams FitTransparent(const std::vector<Sample>& samples, const std::vector<Color>& background,
-                           const LayerParams* initial, int max_iterations) {
-  CHECK_EQ(samples.size(), background.size());
-  std::vector<LayerParams> starts;
-  if (initial) starts.push_back(*initial);
-  // An opacity guess and the mean colour that explains the samples with it
-  // (over one background colour and opacity trade off; the layer's later
-  // regions decide, when it is refitted there).
-  for (double a : {0.5}) {
-    Color c = Color::Zero();
-    for (size_t i = 0; i < samples.size(); ++i) {
-      c += (samples[i].color - (1 - a) * background[i]) / a;
-    }
-    if (!samples.empty()) c /= samples.size();
-    LayerParams l = LayerParams::Solid(c.cwiseMax(0).cwiseMin(1));
-    l.opaque = false;
-    l.v[7] = a;
-    starts.push_back(l);
+bool SolidOver(const LayerParams& l, const std::vector<Sample>& samples) {
+  if (l.opaque) return true;
+  for (const Sample& s : samples) {
+    if (l.AlphaAt(l.S(s.q)) <= kOpaqueAlpha) return false;
   }
-  LayerParams best = starts.front();
-  best.opaque = false;
-  double best_error = OverError(best, samples, background);
-  if (samples.empty()) return best;
-  for (LayerParams l : starts) {
-    l.opaque = false;
-    auto* cost = new ceres::AutoDiffCostFunction<OverCost, ceres::DYNAMIC, LayerParams::kSize>(
-        new OverCost{&samples, &background}, static_cast<int>(OverCost::kPerSample * samples.size()));
-    ceres::Problem problem;
-    problem.AddResidualBlock(cost, nullptr, l.v.data());
-    ceres::Solver::Summary summary;
-    ceres::Solve(SolverOptions(max_iterations), &problem, &summary);
-    const double e = OverError(l, samples, background);
-    if (e < best_error) {
-      best_error = e;
-      best = l;
-    }
-  }
-  return best;
+  return true;
 }
 
-bool DeriveXJunctionLayer(const std::vector<Eigen::Vector2d>& q, const std::vector<Color>& upper1,
+LayerParams FitTransparent(const std::vector<Sample>& samples, const std::vector<Color>& background,
+                           int max_iterations) {
+  CHECK_EQ(samples.size(), background.size());
+  // The mean colour that explains the samples at opacity 0.5 (over one
+  // background colour and opacity trade off; the layer's later regions
+  // decide, when it is refitted there).
+  constexpr double kGuess = 0.5;
+  Color c = Color::Zero();
+  for (size_t i = 0; i < samples.size(); ++i) {
+    c += (samples[i].color - (1 - kGuess) * background[i]) / kGuess;
+  }
+  if (!samples.empty()) c /= samples.size();
+  LayerParams start = LayerParams::Solid(c.cwiseMax(0).cwiseMin(1));
+  start.opaque = false;
+  start.v[7] = kGuess;
+  if (samples.empty()) return start;
+  LayerParams fit = start;
+  auto* cost = new ceres::AutoDiffCostFunction<OverCost, ceres::DYNAMIC, LayerParams::kSize>(
+      new OverCost{&samples, &background}, static_cast<int>(OverCost::kPerSample * samples.size()));
+  ceres::Problem problem;
+  problem.AddResidualBlock(cost, nullptr, fit.v.data());
+  ceres::Solver::Summary summary;
+  ceres::Solve(SolverOptions(max_iterations), &problem, &summary);
+  // The fit minimizes the penalized, unclamped residuals; the clamped error
+  // is what counts.
+  return OverError(fit, samples, background) < OverError(start, samples, background) ? fit : start;
+}
+
+bool DeriveXJunctionLayer(const std::vector<Sample>& samples, const std::vector<Color>& upper1,
                           const std::vector<Color>& upper2, const std::vector<Color>& lower1,
-                          const std::vector<Color>& lower2, const std::vector<Sample>& samples,
-                          const std::vector<Color>& background, LayerParams* out) {
+                          const std::vector<Color>& lower2, const std::vector<Color>& background,
+                          LayerParams* out) {
   // Per-pixel 1 - A from eq. 5.8, weighted by how well it is determined
   // (|L1 - L2|²), then A fitted as a0 + g·q by weighted least squares.
   Eigen::Matrix3d ata = Eigen::Matrix3d::Identity() * 1e-9;
   Eigen::Vector3d atb = Eigen::Vector3d::Zero();
   double total_weight = 0;
-  for (size_t i = 0; i < q.size(); ++i) {
+  for (size_t i = 0; i < samples.size(); ++i) {
     const Color dl = lower1[i] - lower2[i];
     const double w = dl.squaredNorm();
     if (w < 1e-4) continue;
     const double a = 1 - (upper1[i] - upper2[i]).dot(dl) / w;
-    const Eigen::Vector3d row(1, q[i].x(), q[i].y());
+    const Eigen::Vector3d row(1, samples[i].q.x(), samples[i].q.y());
     ata += w * row * row.transpose();
     atb += w * row * a;
     total_weight += w;
   }
-  if (q.empty() || total_weight / q.size() < 0.01) return false;
+  if (samples.empty() || total_weight / samples.size() < 0.01) return false;
   const Eigen::Vector3d x = ata.ldlt().solve(atb);
   const Eigen::Vector2d g(x[1], x[2]);
   LayerParams l;
@@ -290,7 +286,7 @@ bool DeriveXJunctionLayer(const std::vector<Eigen::Vector2d>& q, const std::vect
     l.v[1 + k] = c(0, k);
     l.v[4 + k] = c(1, k);
   }
-  if (min_alpha > 0.999) l.opaque = true;
+  if (min_alpha > kOpaqueAlpha) l.opaque = true;
   *out = l;
   return true;
 }

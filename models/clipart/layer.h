@@ -31,6 +31,10 @@ struct Frame {
   }
 };
 
+// A semi-transparent layer whose opacity exceeds this everywhere it is
+// seen is opaque (thesis 5.1).
+constexpr double kOpaqueAlpha = 0.999;
+
 // The nine numbers of a layer, in the order Ceres sees them.
 struct LayerParams {
   static constexpr int kSize = 9;
@@ -45,6 +49,12 @@ struct LayerParams {
   double AlphaAt(double s) const;   // clamped to [0, 1]; 1 for opaque
   // A constant opaque colour.
   static LayerParams Solid(const Color& c);
+  // Opaque from now on (opacity 1 everywhere).
+  void MakeOpaque() {
+    opaque = true;
+    v[7] = 1;
+    v[8] = 0;
+  }
 };
 
 // A pixel sample: its normalized position and its colour.
@@ -63,24 +73,26 @@ Color Composite(const std::vector<const LayerParams*>& stack, const Eigen::Vecto
 LayerParams FitOpaque(const std::vector<Sample>& samples,
                       const std::vector<const LayerParams*>& above);
 
-// A semi-transparent layer on top of `below` (bottom first, opaque first)
-// fitted to `samples` by Levenberg–Marquardt from a few opacity guesses;
-// `initial` (when non-null) is tried first.
-// `background[i]` is the colour under sample i.
-LayerParams FitTransparent(const std::vector<Sample>& samples, const std::vector<Color>& background,
-                           const LayerParams* initial, int max_iterations);
+// Whether the layer's opacity exceeds kOpaqueAlpha at every sample.
+bool SolidOver(const LayerParams& l, const std::vector<Sample>& samples);
 
-// Eq. 5.8: the opacity of a new layer seen over two known backgrounds. On
-// the pixels of both regions, `upper1`/`upper2` are the regions' colours
+// A semi-transparent layer over known colours (`background[i]` is the
+// colour under sample i) fitted to `samples` by Levenberg–Marquardt from an
+// opacity guess of 0.5.
+LayerParams FitTransparent(const std::vector<Sample>& samples, const std::vector<Color>& background,
+                           int max_iterations);
+
+// Eq. 5.8: the opacity of a new layer seen over two known backgrounds. At
+// the samples of both regions, `upper1`/`upper2` are the regions' colours
 // extended (polynomial fits), `lower1`/`lower2` the known layers below them;
 // 1 - A(p) = <I1 - I2, L1 - L2> / |L1 - L2|². A is fitted linearly in p, O
 // taken from its gradient, then the colour solved as a quadratic problem on
-// the samples of each region over its own background. Returns false when
+// the samples, each over its own region's background. Returns false when
 // the two backgrounds are too alike to tell the opacity.
-bool DeriveXJunctionLayer(const std::vector<Eigen::Vector2d>& q, const std::vector<Color>& upper1,
+bool DeriveXJunctionLayer(const std::vector<Sample>& samples, const std::vector<Color>& upper1,
                           const std::vector<Color>& upper2, const std::vector<Color>& lower1,
-                          const std::vector<Color>& lower2, const std::vector<Sample>& samples,
-                          const std::vector<Color>& background, LayerParams* out);
+                          const std::vector<Color>& lower2, const std::vector<Color>& background,
+                          LayerParams* out);
 
 // A least-squares polynomial colour field of total degree `degree` (0-3)
 // over a region's samples, evaluated anywhere (the extension of 5.2.3).

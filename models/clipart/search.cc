@@ -19,25 +19,32 @@ using Stack = std::vector<int>;
 using Search = TreeSearch<Decomposition>;
 using Candidate = Search::Candidate;
 
-int Position(const Decomposition& d, int layer) {
-  return static_cast<int>(std::find(d.order.begin(), d.order.end(), layer) - d.order.begin());
-}
+bool InStack(const Stack& s, int l) { return std::find(s.begin(), s.end(), l) != s.end(); }
 
-std::vector<const LayerParams*> Pointers(const Decomposition& d, const Stack& s) {
-  std::vector<const LayerParams*> out;
-  out.reserve(s.size());
-  for (int l : s) out.push_back(&d.layers[l]);
-  return out;
+// Region errors (eq. 5.3 per region) from `samples` of each region, for
+// every visited region whose stack holds one of `layers` (all when empty):
+// the others' stacks did not change.
+void UpdateErrors(Decomposition& d, const Segmentation& seg, bool refit_samples,
+                  const std::vector<int>& layers = {}) {
+  for (size_t r = 0; r < d.stacks.size(); ++r) {
+    if (!d.Visited(r)) continue;
+    bool changed = layers.empty();
+    for (int l : layers) changed = changed || InStack(d.stacks[r], l);
+    if (!changed) continue;
+    const Region& region = seg.regions[r];
+    d.error[r] = StackError(d.Layers(d.stacks[r]),
+                            refit_samples ? region.refit_samples : region.samples);
+  }
 }
 
 // A stack is drawable when its bottom layer is opaque and everything above
 // it is semi-transparent and above it in the global order.
 bool Drawable(const Decomposition& d, const Stack& s) {
   if (s.empty() || !d.layers[s[0]].opaque) return false;
-  int last = Position(d, s[0]);
+  int last = d.Position(s[0]);
   for (size_t i = 1; i < s.size(); ++i) {
     if (d.layers[s[i]].opaque) return false;
-    const int p = Position(d, s[i]);
+    const int p = d.Position(s[i]);
     if (p <= last) return false;
     last = p;
   }
@@ -193,10 +200,10 @@ class Searcher {
     }
     // Keep the enumeration small: the most recent semi-transparent layers.
     std::sort(transparent.begin(), transparent.end(),
-              [&](int a, int b) { return Position(d, a) > Position(d, b); });
+              [&](int a, int b) { return d.Position(a) > d.Position(b); });
     if (transparent.size() > 2) transparent.resize(2);
     std::sort(transparent.begin(), transparent.end(),
-              [&](int a, int b) { return Position(d, a) < Position(d, b); });
+              [&](int a, int b) { return d.Position(a) < d.Position(b); });
     const bool opaque_only = opaque_only_[r];
     const std::vector<std::vector<int>> subsets =
         opaque_only ? std::vector<std::vector<int>>{{}} : Subsets(transparent);
@@ -242,13 +249,13 @@ class Searcher {
   // A new opaque layer for region r under the semi-transparent layers
   // `above`, placed just below the lowest of them (or at the bottom).
   int NewOpaque(Decomposition& c, int r, const std::vector<int>& above) {
-    const LayerParams l = FitOpaque(seg_.regions[r].samples, Pointers(c, above));
+    const LayerParams l = FitOpaque(seg_.regions[r].samples, c.Layers(above));
     c.layers.push_back(l);
     const int id = static_cast<int>(c.layers.size()) - 1;
     int at = 0;
     if (!above.empty()) {
       at = static_cast<int>(c.order.size());
-      for (int t : above) at = std::min(at, Position(c, t));
+      for (int t : above) at = std::min(at, c.Position(t));
     }
     c.order.insert(c.order.begin() + at, id);
     return id;
@@ -260,10 +267,10 @@ class Searcher {
     const std::vector<Sample>& samples = seg_.regions[r].samples;
     std::vector<Color> background;
     background.reserve(samples.size());
-    const auto stack = Pointers(c, below);
+    const auto stack = c.Layers(below);
     for (const Sample& s : samples) background.push_back(Composite(stack, s.q));
-    LayerParams l = FitTransparent(samples, background, nullptr, o_.lm_iterations);
-    MakeOpaqueIfSolid(l, samples);
+    LayerParams l = FitTransparent(samples, background, o_.lm_iterations);
+    if (SolidOver(l, samples)) l.MakeOpaque();
     c.layers.push_back(l);
     const int id = static_cast<int>(c.layers.size()) - 1;
     c.order.push_back(id);
@@ -274,15 +281,13 @@ class Searcher {
   int DeriveOver(Decomposition& c, int r1, const Stack& s1, int r2, const Stack& s2) {
     const auto& x1 = seg_.regions[r1].samples;
     const auto& x2 = seg_.regions[r2].samples;
-    const auto lower1 = Pointers(c, s1), lower2 = Pointers(c, s2);
+    const auto lower1 = c.Layers(s1), lower2 = c.Layers(s2);
     const PolynomialField& p1 = Poly(r1, std::min<int>(3, s1.size() + 1));
     const PolynomialField& p2 = Poly(r2, std::min<int>(3, s2.size() + 1));
-    std::vector<Eigen::Vector2d> q;
     std::vector<Color> u1, u2, l1, l2, background;
     std::vector<Sample> samples;
     for (const auto* x : {&x1, &x2}) {
       for (const Sample& s : *x) {
-        q.push_back(s.q);
         u1.push_back(p1.At(s.q));
         u2.push_back(p2.At(s.q));
         l1.push_back(Composite(lower1, s.q));
@@ -292,7 +297,7 @@ class Searcher {
       }
     }
     LayerParams l;
-    if (!DeriveXJunctionLayer(q, u1, u2, l1, l2, samples, background, &l) || l.opaque) {
+    if (!DeriveXJunctionLayer(samples, u1, u2, l1, l2, background, &l) || l.opaque) {
       return -1;
     }
     c.layers.push_back(l);
@@ -301,20 +306,10 @@ class Searcher {
     return id;
   }
 
-  void MakeOpaqueIfSolid(LayerParams& l, const std::vector<Sample>& samples) const {
-    if (l.opaque) return;
-    for (const Sample& s : samples) {
-      if (l.AlphaAt(l.S(s.q)) <= 0.999) return;
-    }
-    l.opaque = true;
-    l.v[7] = 1;
-    l.v[8] = 0;
-  }
-
   void Assign(Decomposition& c, int r, const Stack& s) const {
     if (!c.Visited(r)) ++c.visited;
     c.stacks[r] = s;
-    c.error[r] = StackError(Pointers(c, s), seg_.regions[r].samples);
+    c.error[r] = StackError(c.Layers(s), seg_.regions[r].samples);
   }
 
   // Layer re-use (5.2.3) keeps a parent's layers as they are. A
@@ -333,8 +328,8 @@ class Searcher {
         std::vector<int> old_bases, new_bases;
         for (size_t r = 0; r < c.stacks.size(); ++r) {
           const Stack& s = c.stacks[r];
-          if (std::find(s.begin(), s.end(), l) == s.end()) continue;
-          const bool is_new = std::find(added.begin(), added.end(), static_cast<int>(r)) != added.end();
+          if (!InStack(s, l)) continue;
+          const bool is_new = InStack(added, static_cast<int>(r));
           (is_new ? new_bases : old_bases).push_back(s[0]);
         }
         bool unseen = false;
@@ -348,9 +343,7 @@ class Searcher {
     std::vector<const std::vector<Sample>*> samples;
     for (const Region& region : seg_.regions) samples.push_back(&region.samples);
     RefitLayers(c.layers, free, c.stacks, samples, std::max(2, o_.lm_iterations / 2));
-    for (size_t r = 0; r < c.stacks.size(); ++r) {
-      if (c.Visited(r)) c.error[r] = StackError(Pointers(c, c.stacks[r]), seg_.regions[r].samples);
-    }
+    UpdateErrors(c, seg_, /*refit_samples=*/false, free);
   }
 
   const PolynomialField& Poly(int r, int degree) {
@@ -433,8 +426,6 @@ void RemoveLayer(Decomposition& d, int id) {
   }
 }
 
-bool InStack(const Stack& s, int l) { return std::find(s.begin(), s.end(), l) != s.end(); }
-
 // Greedy merges of two layers of the same kind whose domains touch, each
 // kept when the merged layer (refitted on both domains) lowers U. The tree
 // search adds one region at a time and re-uses layers without refitting,
@@ -462,16 +453,14 @@ void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions&
           if (!InStack(s, b)) continue;
           std::replace(s.begin(), s.end(), b, a);
           std::sort(s.begin(), s.end(),
-                    [&](int x, int y) { return Position(c, x) < Position(c, y); });
+                    [&](int x, int y) { return c.Position(x) < c.Position(y); });
           s.erase(std::unique(s.begin(), s.end()), s.end());
           drawable = drawable && Drawable(c, s);
         }
         if (!drawable) continue;
         RemoveLayer(c, b);
         RefitLayers(c.layers, {a}, c.stacks, samples, 2 * o.lm_iterations);
-        for (size_t r = 0; r < c.stacks.size(); ++r) {
-          if (c.Visited(r)) c.error[r] = StackError(Pointers(c, c.stacks[r]), seg.regions[r].samples);
-        }
+        UpdateErrors(c, seg, /*refit_samples=*/false, {a});
         const double e = Energy(c, seg, o).total;
         if (e < best) {
           best = e;
@@ -537,7 +526,6 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
   CHECK(!roots.empty());
   const int num_roots = static_cast<int>(roots.size());
   std::vector<Search::Result> results(num_roots);
-  std::vector<int64_t> root_nodes(num_roots, 0);
   executor.ParallelFor(num_roots, [&](int i) {
     Searcher searcher(seg, options);
     TreeSearchOptions t;
@@ -591,46 +579,24 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     if (layer.opaque) continue;
     bool solid = true;
     for (size_t r = 0; r < d.stacks.size() && solid; ++r) {
-      if (std::find(d.stacks[r].begin(), d.stacks[r].end(), static_cast<int>(l)) ==
-          d.stacks[r].end()) {
-        continue;
-      }
-      for (const Sample& s : seg.regions[r].refit_samples) {
-        if (layer.AlphaAt(layer.S(s.q)) <= 0.999) {
-          solid = false;
-          break;
-        }
-      }
+      solid = !InStack(d.stacks[r], static_cast<int>(l)) ||
+              SolidOver(layer, seg.regions[r].refit_samples);
     }
     if (!solid) continue;
-    layer.opaque = true;
-    layer.v[7] = 1;
-    layer.v[8] = 0;
+    layer.MakeOpaque();
     for (Stack& s : d.stacks) {
       auto it = std::find(s.begin(), s.end(), static_cast<int>(l));
       if (it != s.end()) s.erase(s.begin(), it);
     }
   }
-  // Drop layers no stack shows any more, renumbering the rest.
-  std::vector<int> used(d.layers.size(), 0), renumber(d.layers.size(), -1);
-  for (const Stack& s : d.stacks) {
-    for (int l : s) used[l] = 1;
+  // Drop layers no stack shows any more.
+  for (int l = static_cast<int>(d.layers.size()) - 1; l >= 0; --l) {
+    bool used = false;
+    for (const Stack& s : d.stacks) used = used || InStack(s, l);
+    if (!used) RemoveLayer(d, l);
   }
-  Decomposition compact;
-  compact.stacks = d.stacks;
-  compact.error = d.error;
-  compact.visited = d.visited;
-  for (int l : d.order) {
-    if (!used[l]) continue;
-    renumber[l] = static_cast<int>(compact.layers.size());
-    compact.layers.push_back(d.layers[l]);
-    compact.order.push_back(renumber[l]);
-  }
-  for (size_t r = 0; r < compact.stacks.size(); ++r) {
-    for (int& l : compact.stacks[r]) l = renumber[l];
-    compact.error[r] = StackError(Pointers(compact, compact.stacks[r]), seg.regions[r].refit_samples);
-  }
-  out.best = std::move(compact);
+  UpdateErrors(d, seg, /*refit_samples=*/true);
+  out.best = std::move(d);
   out.refit_seconds = seconds_since(t);
   out.terms = Energy(out.best, seg, options);
   out.summary.best_energy = out.terms.total;

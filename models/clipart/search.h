@@ -10,6 +10,7 @@
 #ifndef PARSIMONY_MODELS_CLIPART_SEARCH_H_
 #define PARSIMONY_MODELS_CLIPART_SEARCH_H_
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -72,6 +73,17 @@ struct Decomposition {
   int visited = 0;
 
   bool Visited(int r) const { return !stacks[r].empty(); }
+  // Index of `layer` in `order`.
+  int Position(int layer) const {
+    return static_cast<int>(std::find(order.begin(), order.end(), layer) - order.begin());
+  }
+  // The layers of `stack`, for Composite and StackError.
+  std::vector<const LayerParams*> Layers(const std::vector<int>& stack) const {
+    std::vector<const LayerParams*> out;
+    out.reserve(stack.size());
+    for (int l : stack) out.push_back(&layers[l]);
+    return out;
+  }
 };
 
 struct EnergyTerms {

@@ -259,20 +259,14 @@ StatusOr<Segmentation> Finish(const cv::Mat& bgr, cv::Mat labels, const Segmenta
     }
   }
   Rng rng(StreamKey{seed, 0, 0, 0, 0x5345474d});  // "SEGM"
+  // All of a region's pixels when it has few, else `count` drawn at random.
   auto draw = [&](const std::vector<int>& from, int count) {
     std::vector<Sample> out;
     const int m = static_cast<int>(from.size());
-    if (m <= count) {
-      for (int p : from) {
-        out.push_back({seg.frame.Normalize(p % labels.cols + 0.5, p / labels.cols + 0.5),
-                       PixelColor(bgr, p % labels.cols, p / labels.cols)});
-      }
-      return out;
-    }
-    for (int k = 0; k < count; ++k) {
-      const int p = from[rng.UniformInt(static_cast<uint64_t>(m))];
-      out.push_back({seg.frame.Normalize(p % labels.cols + 0.5, p / labels.cols + 0.5),
-                     PixelColor(bgr, p % labels.cols, p / labels.cols)});
+    for (int k = 0; k < std::min(m, count); ++k) {
+      const int p = m <= count ? from[k] : from[rng.UniformInt(static_cast<uint64_t>(m))];
+      const int x = p % labels.cols, y = p / labels.cols;
+      out.push_back({seg.frame.Normalize(x + 0.5, y + 0.5), PixelColor(bgr, x, y)});
     }
     return out;
   };

@@ -65,7 +65,7 @@ TEST(ClipartLayerTest, SemiTransparentFitOverTwoBackgroundsFindsTheOpacity) {
     samples.push_back(s);
     background.push_back(Color(0.1, 0.2, 0.9));
   }
-  const LayerParams fit = FitTransparent(samples, background, nullptr, 50);
+  const LayerParams fit = FitTransparent(samples, background, 50);
   EXPECT_FALSE(fit.opaque);
   EXPECT_NEAR(fit.AlphaAt(0), 0.45, 0.01);
   EXPECT_NEAR(fit.ColorAt(0)[2], 0.9, 0.02);
@@ -84,12 +84,10 @@ TEST(ClipartLayerTest, XJunctionDerivationGivesTheOpacity) {
   const auto left = Grid(over, {&green}, -0.8, -0.05);
   const auto right = Grid(over, {&purple}, 0.05, 0.8);
   PolynomialField p1(left, 2), p2(right, 2);
-  std::vector<Eigen::Vector2d> q;
   std::vector<Color> u1, u2, l1, l2, background;
   std::vector<Sample> samples;
   for (const auto* side : {&left, &right}) {
     for (const Sample& s : *side) {
-      q.push_back(s.q);
       u1.push_back(p1.At(s.q));
       u2.push_back(p2.At(s.q));
       l1.push_back(Composite({&green}, s.q));
@@ -99,7 +97,7 @@ TEST(ClipartLayerTest, XJunctionDerivationGivesTheOpacity) {
     }
   }
   LayerParams fit;
-  ASSERT_TRUE(DeriveXJunctionLayer(q, u1, u2, l1, l2, samples, background, &fit));
+  ASSERT_TRUE(DeriveXJunctionLayer(samples, u1, u2, l1, l2, background, &fit));
   EXPECT_FALSE(fit.opaque);
   for (double x : {-0.6, 0.0, 0.6}) {
     EXPECT_NEAR(fit.AlphaAt(fit.S({x, 0.2})), 0.3 + 0.2 * x, 0.02) << x;
