@@ -15,6 +15,7 @@
 #include "tests/io/temp_dir.h"
 #include "tests/support/cliparts.h"
 #include "tests/support/metrics.h"
+#include "tests/support/networks.h"
 
 namespace parsimony::models::clipart {
 namespace {
@@ -47,11 +48,6 @@ double MeanOpacity(const ClipartLayer& l) {
     }
   }
   return n ? sum / n : 0;
-}
-
-double Iou(const cv::Mat& a, const cv::Mat& b) {
-  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
-  return uni > 0 ? inter / uni : 0;
 }
 
 // Ten cliparts of 3-8 layers, 1-3 of them semi-transparent, of several
@@ -103,7 +99,7 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
       const ClipartLayer* match = nullptr;
       double best = 0;
       for (const ClipartLayer& l : r->layers) {
-        const double iou = Iou(l.mask, t.mask);
+        const double iou = testing::MaskIoU(l.mask, t.mask);
         if (iou > best) {
           best = iou;
           match = &l;

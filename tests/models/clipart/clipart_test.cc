@@ -11,6 +11,7 @@
 #include "engine/rng.h"
 #include "tests/support/cliparts.h"
 #include "tests/support/metrics.h"
+#include "tests/support/networks.h"
 
 namespace parsimony::models::clipart {
 namespace {
@@ -24,11 +25,6 @@ class ReverseExecutor final : public ParallelExecutor {
   }
   int num_threads() const override { return 2; }
 };
-
-double Iou(const cv::Mat& a, const cv::Mat& b) {
-  const double inter = cv::countNonZero(a & b), uni = cv::countNonZero(a | b);
-  return uni > 0 ? inter / uni : 0;
-}
 
 // The layers drawn by eq. 5.1 over their masks, as the SVG would.
 cv::Mat Draw(const std::vector<ClipartLayer>& layers, int w, int h) {
@@ -61,7 +57,7 @@ TEST(ClipartTest, RecolouringTheBaseRecoloursItsHighlight) {
     int best = -1;
     double best_iou = 0;
     for (size_t i = 0; i < r->layers.size(); ++i) {
-      const double iou = Iou(r->layers[i].mask, t.mask);
+      const double iou = testing::MaskIoU(r->layers[i].mask, t.mask);
       if (iou > best_iou) {
         best_iou = iou;
         best = static_cast<int>(i);
