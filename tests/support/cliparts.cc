@@ -96,9 +96,9 @@ Rgba ColorAt(const std::vector<Shape>& shapes, const std::vector<TrueLayer>& lay
   Rgba out{1, 1, 1, 1};
   for (size_t i = 0; i < shapes.size(); ++i) {
     if (!shapes[i].Inside(p)) continue;
-    const Rgba c = layers[i].fill.At(p);
-    const double a = layers[i].opaque ? 1.0 : c.a;
-    out = {a * c.r + (1 - a) * out.r, a * c.g + (1 - a) * out.g, a * c.b + (1 - a) * out.b, 1};
+    Rgba c = layers[i].fill.At(p);
+    if (layers[i].opaque) c.a = 1;
+    out = Over(c, out);
   }
   return out;
 }

@@ -34,9 +34,9 @@ cv::Mat Draw(const std::vector<ClipartLayer>& layers, int w, int h) {
       Rgba c{1, 1, 1, 1};
       for (const ClipartLayer& l : layers) {
         if (!l.mask.at<uint8_t>(y, x)) continue;
-        const Rgba p = l.shape.fill.At(Vec2(x + 0.5, y + 0.5));
-        const double a = l.opaque ? 1 : p.a;
-        c = {a * p.r + (1 - a) * c.r, a * p.g + (1 - a) * c.g, a * p.b + (1 - a) * c.b, 1};
+        Rgba p = l.shape.fill.At(Vec2(x + 0.5, y + 0.5));
+        if (l.opaque) p.a = 1;
+        c = Over(p, c);
       }
       out.at<cv::Vec3b>(y, x) = cv::Vec3b(cv::saturate_cast<uint8_t>(255 * c.b),
                                           cv::saturate_cast<uint8_t>(255 * c.g),
