@@ -98,16 +98,7 @@ class TreeSearch {
         result.summary.message = "expansion budget spent";
         break;
       }
-      const int leaf = Select(rng);
-      ++result.expansions;
-      std::vector<Candidate> children = generate(nodes_[leaf].payload, rng);
-      nodes_[leaf].expanded = true;
-      if (children.empty()) {
-        MakeTerminal(leaf, &result);
-      } else {
-        for (auto& c : children) AddChild(leaf, std::move(c), &result);
-      }
-      BackPropagate(leaf);
+      Expand(Select(rng), generate, rng, &result);
     }
     // A budget spent before any leaf: the most promising node is completed
     // by always taking its lowest-energy child, so that a solution exists.
@@ -174,17 +165,23 @@ class TreeSearch {
       t = c;
     }
     while (!nodes_[t].terminal) {
-      ++result->expansions;
-      std::vector<Candidate> children = generate(nodes_[t].payload, rng);
-      nodes_[t].expanded = true;
-      if (children.empty()) {
-        MakeTerminal(t, result);
-        break;
-      }
-      for (auto& c : children) AddChild(t, std::move(c), result);
-      BackPropagate(t);
-      t = lowest(t);
+      Expand(t, generate, rng, result);
+      if (!nodes_[t].terminal) t = lowest(t);
     }
+  }
+
+  // Children of node t from the generator (none: t is complete), then the
+  // minimum back-propagated.
+  void Expand(int t, const Generator& generate, Rng& rng, Result* result) {
+    ++result->expansions;
+    std::vector<Candidate> children = generate(nodes_[t].payload, rng);
+    nodes_[t].expanded = true;
+    if (children.empty()) {
+      MakeTerminal(t, result);
+    } else {
+      for (auto& c : children) AddChild(t, std::move(c), result);
+    }
+    BackPropagate(t);
   }
 
   // Descends from the root to an unexpanded node.
