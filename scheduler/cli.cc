@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <set>
 
 #include "engine/rng.h"
 #include "io/file_util.h"
@@ -37,6 +38,7 @@ struct CommonOptions {
   int64_t seed = 1;
   int64_t max_pixels = io::ImageLoadOptions().max_pixels;
   bool accept_damaged = false;
+  double time_limit = -1;
 
   void Register(FlagParser& flags, bool batch) {
     if (batch) {
@@ -57,6 +59,10 @@ struct CommonOptions {
                   "use what decodes of a truncated or corrupt JPEG (with a warning) instead of "
                   "refusing it");
     flags.MapField("ImageLoadOptions.accept_damaged", "accept-damaged");
+    flags.AddDouble("time-limit", &time_limit,
+                    "seconds an image may take: its run stops there and the best result so far "
+                    "is written (the report says \"cut\")",
+                    Bounds::Open(0, 1e9).Or(-1, "none"));
   }
 };
 
@@ -169,14 +175,19 @@ std::string TopHelp() {
     out += line;
   }
   out +=
-      "  batch           run a command on many images, resumable, shardable over a Slurm array\n\n"
+      "  batch           run a command on many images, resumable, shardable over a Slurm array\n"
+      "  merge           join a sharded batch's journals; say what is missing or failed\n"
+      "  report          write DIR/index.html: a batch's inputs beside their outputs\n\n"
       "exit codes: 0 success, 1 a job failed, 2 usage error\n";
   return out;
 }
 
+std::string CutMessage(const JobMonitor& monitor);
+
 nlohmann::json ReportOf(const std::string& command, const JobContext& ctx,
                         const nlohmann::json& options, const Status& status,
-                        const nlohmann::json& result, double seconds) {
+                        const nlohmann::json& result, double seconds,
+                        const JobMonitor& monitor) {
   nlohmann::json report = {{"parsimony_version", PARSIMONY_VERSION},
                            {"command", command},
                            {"input", ctx.input},
@@ -186,7 +197,15 @@ nlohmann::json ReportOf(const std::string& command, const JobContext& ctx,
                            {"seconds", seconds}};
   if (!status.ok()) report["message"] = status.message();
   if (status.ok()) report["result"] = result;
+  if (monitor.cut()) report["cut"] = CutMessage(monitor);
+  const nlohmann::json trace = monitor.Trace();
+  if (!trace.is_null()) report["trace"] = trace;
   return report;
+}
+
+std::string CutMessage(const JobMonitor& monitor) {
+  return "stopped at --time-limit " + FormatNumber(monitor.time_limit_seconds()) +
+         " s; the best result so far was written";
 }
 
 // A job's exception becomes its one-line error: one bad image fails its
@@ -235,7 +254,9 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
   }
 
   ProgressLine progress(common.quiet);
+  JobMonitor monitor(&progress, common.time_limit);
   JobContext ctx = ContextFrom(common, &progress);
+  ctx.monitor = &monitor;
   ctx.input = inputs[0];
   ctx.output = common.output;
   ctx.image_id = ImageIdOf(fs::path(ctx.input).filename().string());
@@ -248,7 +269,7 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
     const Status written =
         io::WriteJson(common.report, ReportOf(info.name, ctx, flags.Values(),
                                               result.status(),
-                                              result.ok() ? *result : empty, seconds));
+                                              result.ok() ? *result : empty, seconds, monitor));
     if (!written.ok()) {
       PrintError(flags.UserTerms(written.message()));
       return kExitJobFailed;
@@ -268,14 +289,136 @@ int RunSingle(const CommandInfo& info, const std::vector<std::string>& args) {
   return kExitOk;
 }
 
+// Everything one parse of a batch's arguments gives. Parsed again for each
+// job, with that image's manifest options appended, so that every job has a
+// Command of its own (jobs run concurrently) with its own options.
+struct BatchSetup {
+  explicit BatchSetup(const CommandInfo& info)
+      : command(info.make()),
+        flags("batch " + info.name, "parsimony batch " + info.name + " INPUT... -o DIR [options]") {}
+  std::unique_ptr<Command> command;
+  FlagParser flags;
+  CommonOptions common;
+  std::string shard = "0/1";
+  bool retry_failed = false;
+  int jobs = -1;
+  std::string manifest;
+  std::string progress = "auto";
+  std::vector<std::string> inputs;
+};
+
+// Options that say how a batch runs, not what it computes: they neither
+// change an output nor may differ per image.
+const std::set<std::string>& RunOnlyOptions() {
+  static const std::set<std::string> kNames = {
+      "output", "quiet", "threads", "jobs", "progress", "shard", "retry-failed",
+      "manifest", "INPUT...", "time-limit"};
+  return kNames;
+}
+
+StatusOr<std::unique_ptr<BatchSetup>> ParseBatch(const CommandInfo& info,
+                                                 const std::vector<std::string>& args) {
+  auto setup = std::make_unique<BatchSetup>(info);
+  FlagParser& flags = setup->flags;
+  setup->common.Register(flags, /*batch=*/true);
+  flags.AddString("shard", &setup->shard,
+                  "handle share I of N (0-based) of the inputs, or 'auto' from a Slurm array");
+  flags.AddBool("retry-failed", &setup->retry_failed,
+                "rerun inputs that the journal records as failed");
+  flags.AddInt("jobs", &setup->jobs,
+               "images processed at once; --threads are shared among them (-j)",
+               Bounds::Closed(1, 1024).Or(-1, "all cores"));
+  flags.SetShortName("jobs", 'j');
+  flags.AddString("manifest", &setup->manifest,
+                  "a file of inputs: a path per line, or JSON lines {\"input\": \"a.png\", "
+                  "\"lambda\": 0.8} with per-image options (paths relative to the manifest)");
+  flags.AddString("progress", &setup->progress,
+                  "auto (a line on a terminal), json (one JSON line per event on stderr, for "
+                  "logs) or none");
+  setup->command->RegisterFlags(flags);
+  flags.SetPositionals("INPUT...", &setup->inputs, 0, -1,
+                       "image files and directories of images");
+  Status status = flags.Parse(args);
+  if (!status.ok()) return Status(status.code(), flags.UserTerms(status.message()));
+  if (flags.help_requested()) return setup;
+  if (setup->inputs.empty() && setup->manifest.empty()) {
+    status = InvalidArgument("batch needs inputs: image files, directories, or --manifest FILE");
+  } else if (setup->common.output.empty()) {
+    status = InvalidArgument("batch needs an output directory: -o DIR");
+  } else if (setup->progress != "auto" && setup->progress != "json" &&
+             setup->progress != "none") {
+    status = InvalidArgument("option --progress expects auto, json or none, got '" +
+                             setup->progress + "'");
+  }
+  if (status.ok()) status = setup->command->CheckOptions();
+  if (!status.ok()) return Status(status.code(), flags.UserTerms(status.message()));
+  return setup;
+}
+
+// The arguments that set an image's manifest options.
+StatusOr<std::vector<std::string>> ItemArgs(const nlohmann::json& options) {
+  std::vector<std::string> args;
+  for (const auto& [name, value] : options.items()) {
+    if (RunOnlyOptions().count(name)) {
+      return InvalidArgument("manifest option \"" + name +
+                             "\" cannot differ per image: give it on the command line");
+    }
+    std::string text;
+    if (value.is_boolean()) {
+      text = value.get<bool>() ? "true" : "false";
+    } else if (value.is_string()) {
+      text = value.get<std::string>();
+    } else {
+      text = value.dump();
+    }
+    args.push_back("--" + name + "=" + text);
+  }
+  return args;
+}
+
+// A hash of what the options make (not how the batch runs): journal entries
+// with another fingerprint are not this batch's results.
+std::string Fingerprint(const std::string& command, const nlohmann::json& values) {
+  nlohmann::json kept = nlohmann::json::object();
+  for (const auto& [name, value] : values.items()) {
+    if (!RunOnlyOptions().count(name)) kept[name] = value;
+  }
+  const std::string text = command + " " + kept.dump();
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ULL;
+  char buf[17];
+  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(SplitMix64(h)));
+  return buf;
+}
+
+std::string FormatDuration(double seconds) {
+  char buf[32];
+  if (seconds < 90) {
+    std::snprintf(buf, sizeof(buf), "%.0f s", seconds);
+  } else if (seconds < 5400) {
+    std::snprintf(buf, sizeof(buf), "%.0f min", seconds / 60);
+  } else {
+    std::snprintf(buf, sizeof(buf), "%.1f h", seconds / 3600);
+  }
+  return buf;
+}
+
+void PrintJsonLine(const nlohmann::json& event) {
+  const std::string line = event.dump() + "\n";
+  std::fputs(line.c_str(), stderr);
+  std::fflush(stderr);
+}
+
 int RunBatchCommand(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "--help" || args[0] == "-h") {
-    std::cout << "usage: parsimony batch COMMAND INPUT... -o DIR [options]\n\n"
-                 "Runs COMMAND on every image file given or found (recursively) in the\n"
-                 "directories given. Each output goes to DIR with its report (.json);\n"
-                 "DIR/journal.jsonl records every finished job, so rerunning the same\n"
-                 "command resumes where it stopped. A job that fails is recorded and\n"
-                 "the batch goes on. 'parsimony batch COMMAND --help' lists options.\n";
+    std::fputs("usage: parsimony batch COMMAND INPUT... -o DIR [options]\n\n"
+               "Runs COMMAND on every image file given or found (recursively) in the\n"
+               "directories given, several images at once (-j). Each output goes to DIR\n"
+               "with its report (.json); DIR/journal.jsonl records every finished job, so\n"
+               "rerunning the same command resumes where it stopped. A job that fails is\n"
+               "recorded and the batch goes on. 'parsimony batch COMMAND --help' lists\n"
+               "options; 'parsimony report DIR' shows the results in a browser.\n",
+               args.empty() ? stderr : stdout);
     return args.empty() ? kExitUsage : kExitOk;
   }
   const CommandInfo* info = FindJobCommand(args[0]);
@@ -283,84 +426,227 @@ int RunBatchCommand(const std::vector<std::string>& args) {
     PrintError("unknown command '" + args[0] + "' for batch (see 'parsimony --help')");
     return kExitUsage;
   }
-  std::unique_ptr<Command> command = info->make();
-  FlagParser flags("batch " + info->name,
-                   "parsimony batch " + info->name + " INPUT... -o DIR [options]");
-  CommonOptions common;
-  common.Register(flags, /*batch=*/true);
-  std::string shard = "0/1";
-  bool retry_failed = false;
-  flags.AddString("shard", &shard,
-                  "handle share I of N (0-based) of the inputs, or 'auto' from a Slurm array");
-  flags.AddBool("retry-failed", &retry_failed,
-                "rerun inputs that the journal records as failed");
-  command->RegisterFlags(flags);
-  BatchOptions batch;
-  flags.SetPositionals("INPUT...", &batch.inputs, 1, -1,
-                       "image files and directories of images");
-  Status status = flags.Parse({args.begin() + 1, args.end()});
-  if (status.ok() && flags.help_requested()) {
-    std::cout << info->summary << "\n\n" << flags.Help();
+  const std::vector<std::string> base_args(args.begin() + 1, args.end());
+  StatusOr<std::unique_ptr<BatchSetup>> parsed = ParseBatch(*info, base_args);
+  if (parsed.ok() && (*parsed)->flags.help_requested()) {
+    std::cout << info->summary << "\n\n" << (*parsed)->flags.Help();
     return kExitOk;
   }
-  if (status.ok() && common.output.empty()) {
-    status = InvalidArgument("batch needs an output directory: -o DIR");
-  }
-  if (status.ok()) status = ParseShard(shard, &batch.shard_index, &batch.shard_count);
-  if (status.ok()) status = command->CheckOptions();
-  if (!status.ok()) {
-    PrintError(flags.UserTerms(status.message()));
+  if (!parsed.ok()) {
+    PrintError(parsed.status().message());
     return kExitUsage;
   }
+  const BatchSetup& setup = **parsed;
+  const CommonOptions& common = setup.common;
+  BatchOptions batch;
+  Status status = ParseShard(setup.shard, &batch.shard_index, &batch.shard_count);
+  if (!status.ok()) {
+    PrintError(status.message());
+    return kExitUsage;
+  }
+  batch.inputs = setup.inputs;
+  batch.manifest = setup.manifest;
   batch.output_dir = common.output;
   batch.output_extension = info->output_extension;
   if (!info->input_extensions.empty()) batch.input_extensions = info->input_extensions;
-  batch.retry_failed = retry_failed;
+  batch.retry_failed = setup.retry_failed;
+  batch.threads = ResolveNumThreads(common.threads);
+  batch.jobs = setup.jobs == -1 ? batch.threads : setup.jobs;
+  batch.command = info->name;
+  batch.options_fingerprint = Fingerprint(info->name, setup.flags.Values());
 
-  ProgressLine progress(common.quiet);
-  const nlohmann::json options = flags.Values();
-  std::string current;
-  auto job = [&](const BatchItem& item, nlohmann::json* entry) -> Status {
-    JobContext ctx = ContextFrom(common, &progress);
+  // The whole plan first: an empty one, a bad manifest line or a bad
+  // per-image option is the user's to fix before anything runs.
+  StatusOr<std::vector<BatchItem>> all = PlanAllShards(batch);
+  if (!all.ok()) {
+    PrintError(all.status().message());
+    return all.status().code() == StatusCode::kInvalidArgument ? kExitUsage : kExitJobFailed;
+  }
+  if (all->empty()) {
+    std::string extensions;
+    for (const std::string& e : batch.input_extensions) {
+      extensions += (extensions.empty() ? "" : " ") + e;
+    }
+    PrintError("no inputs: the inputs given hold no files named " + extensions +
+               "; give image files or directories of them");
+    return kExitJobFailed;
+  }
+  for (const BatchItem& item : *all) {
+    if (item.options.empty()) continue;
+    StatusOr<std::vector<std::string>> extra = ItemArgs(item.options);
+    std::vector<std::string> item_args = base_args;
+    if (extra.ok()) item_args.insert(item_args.end(), extra->begin(), extra->end());
+    StatusOr<std::unique_ptr<BatchSetup>> check =
+        extra.ok() ? ParseBatch(*info, item_args) : StatusOr<std::unique_ptr<BatchSetup>>(extra.status());
+    if (!check.ok()) {
+      PrintError("manifest options of \"" + item.input + "\": " + check.status().message());
+      return kExitUsage;
+    }
+  }
+
+  const bool json_progress = setup.progress == "json";
+  ProgressLine progress(common.quiet || setup.progress != "auto");
+  const nlohmann::json options = setup.flags.Values();
+  auto job = [&](const BatchItem& item, int threads, nlohmann::json* entry) -> Status {
+    // A Command of this job's own: jobs run concurrently, and a manifest
+    // may give this image options of its own.
+    std::vector<std::string> item_args = base_args;
+    StatusOr<std::vector<std::string>> extra = ItemArgs(item.options);
+    PARSIMONY_RETURN_IF_ERROR(extra.status());
+    item_args.insert(item_args.end(), extra->begin(), extra->end());
+    StatusOr<std::unique_ptr<BatchSetup>> mine = ParseBatch(*info, item_args);
+    if (!mine.ok()) return mine.status();
+    ProgressLine silent(/*quiet=*/true);  // the batch line speaks for its jobs
+    JobMonitor monitor(&silent, common.time_limit);
+    JobContext ctx = ContextFrom((*mine)->common, &silent);
+    ctx.monitor = &monitor;
+    ctx.num_threads = threads;
     ctx.input = item.input;
     ctx.output = item.output_stem + info->output_extension;
     ctx.image_id = ImageIdOf(fs::path(item.input).filename().string());
     const auto t0 = std::chrono::steady_clock::now();
-    StatusOr<nlohmann::json> result = RunGuarded(*command, ctx);
+    StatusOr<nlohmann::json> result = RunGuarded(*(*mine)->command, ctx);
     const double seconds = SecondsSince(t0);
     const std::string report_path = item.output_stem + ".json";
     const Status written = io::WriteJson(
-        report_path, ReportOf(info->name, ctx, options, result.status(),
-                              result.ok() ? *result : nlohmann::json::object(),
-                              seconds));
+        report_path, ReportOf(info->name, ctx, (*mine)->flags.Values(), result.status(),
+                              result.ok() ? *result : nlohmann::json::object(), seconds,
+                              monitor));
     (*entry)["seconds"] = seconds;
-    if (!result.ok()) {
-      progress.Finish();
-      std::fprintf(stderr, "parsimony: %s failed: %s\n", item.input.c_str(),
-                   flags.UserTerms(result.status().message()).c_str());
-      return result.status();
-    }
+    if (monitor.cut()) (*entry)["cut"] = CutMessage(monitor);
+    if (!result.ok()) return Status(result.status().code(),
+                                    (*mine)->flags.UserTerms(result.status().message()));
     PARSIMONY_RETURN_IF_ERROR(written);
     (*entry)["outputs"] = {ctx.output, report_path};
     return Status::Ok();
   };
-  auto on_item = [&](int i, int n, const BatchItem& item) {
-    current = "batch " + std::to_string(i + 1) + "/" + std::to_string(n) + ": " + item.input;
-    progress.Update(current);
+  auto on_event = [&](const BatchEvent& e) {
+    const double rate = e.seconds > 0 ? e.done / e.seconds : 0;
+    if (json_progress) {
+      nlohmann::json line = {{"done", e.done}, {"to_run", e.to_run}, {"failed", e.failed},
+                             {"seconds", e.seconds}};
+      if (e.kind == BatchEvent::Kind::kStart) {
+        line["event"] = "start";
+        line["command"] = info->name;
+        line["shard"] = setup.shard;
+      } else {
+        line["event"] = e.kind == BatchEvent::Kind::kJobStart ? "job_start" : "job_done";
+        line["input"] = e.item->input;
+      }
+      if (e.kind == BatchEvent::Kind::kJobDone) {
+        line["status"] = (*e.entry)["status"];
+        if (e.entry->contains("message")) line["message"] = (*e.entry)["message"];
+        if (e.entry->contains("cut")) line["cut"] = (*e.entry)["cut"];
+        line["images_per_second"] = rate;
+      }
+      PrintJsonLine(line);
+      return;
+    }
+    // Failures are said even with --quiet, which silences only progress.
+    if (e.kind == BatchEvent::Kind::kJobDone && (*e.entry)["status"] == "failed") {
+      progress.Finish();
+      std::fprintf(stderr, "parsimony: %s failed: %s\n", e.item->input.c_str(),
+                   (*e.entry)["message"].get<std::string>().c_str());
+    }
+    char line[256];
+    const double eta = rate > 0 ? (e.to_run - e.done) / rate : -1;
+    std::snprintf(line, sizeof(line), "batch %s: %d/%d done, %d failed, %.2f images/s%s%s",
+                  info->name.c_str(), e.done, e.to_run, e.failed, rate,
+                  eta >= 0 ? ", ETA " : "", eta >= 0 ? FormatDuration(eta).c_str() : "");
+    progress.Update(line);
   };
-  StatusOr<BatchSummary> summary = RunBatch(batch, job, on_item);
+  StatusOr<BatchSummary> summary = RunBatch(batch, job, on_event);
   progress.Finish();
   if (!summary.ok()) {
-    PrintError(flags.UserTerms(summary.status().message()));
+    PrintError(summary.status().message());
     return summary.status().code() == StatusCode::kInvalidArgument ? kExitUsage
                                                                     : kExitJobFailed;
   }
-  if (!common.quiet) {
-    std::printf("batch %s: %d input(s), %d done now, %d already done, %d failed; journal %s\n",
-                info->name.c_str(), summary->planned, summary->succeeded,
-                summary->skipped, summary->failed, summary->journal_path.c_str());
+  const int failed = summary->failed + summary->failed_earlier;
+  if (json_progress) {
+    PrintJsonLine({{"event", "end"}, {"planned", summary->planned},
+                   {"succeeded", summary->succeeded}, {"skipped", summary->skipped},
+                   {"failed", failed}, {"failed_earlier", summary->failed_earlier},
+                   {"changed", summary->changed}, {"journal", summary->journal_path}});
   }
-  return summary->failed > 0 ? kExitJobFailed : kExitOk;
+  if (!common.quiet) {
+    if (summary->planned == 0) {
+      std::fprintf(stderr, "parsimony: note: shard %s has none of the %d inputs\n",
+                   setup.shard.c_str(), summary->total_inputs);
+    }
+    if (summary->stale_temporaries > 0) {
+      std::fprintf(stderr, "parsimony: removed %d temporary file(s) an interrupted run left\n",
+                   summary->stale_temporaries);
+    }
+    if (summary->changed > 0) {
+      std::fprintf(stderr,
+                   "parsimony: %d input(s) had results made with other options; they ran "
+                   "again with these\n",
+                   summary->changed);
+    }
+    std::printf("batch %s: %d input(s), %d done now, %d already done, %d failed; journal %s\n",
+                info->name.c_str(), summary->planned, summary->succeeded, summary->skipped,
+                failed, summary->journal_path.c_str());
+    std::fflush(stdout);
+  }
+  if (failed > 0) {
+    PrintError(std::to_string(failed) + " of " + std::to_string(summary->planned) +
+               " input(s) failed (" + std::to_string(summary->failed) + " now, " +
+               std::to_string(summary->failed_earlier) +
+               " recorded earlier); the journal has their errors, --retry-failed reruns them");
+    return kExitJobFailed;
+  }
+  return kExitOk;
+}
+
+int RunMergeCommand(const std::vector<std::string>& args) {
+  FlagParser flags("merge", "parsimony merge DIR");
+  std::vector<std::string> dirs;
+  bool quiet = false;
+  flags.AddBool("quiet", &quiet, "print only problems");
+  flags.SetPositionals("DIR", &dirs, 1, 1, "the output directory of a (sharded) batch");
+  const Status status = flags.Parse(args);
+  if (status.ok() && flags.help_requested()) {
+    std::cout << "Joins the journals of a batch's shards (journal.shard-I-of-N.jsonl) into\n"
+                 "DIR/journal.jsonl and counts inputs done, failed, missing and done twice\n"
+                 "against the batch's plan. Exit 0 only when every input is done.\n\n"
+              << flags.Help();
+    return kExitOk;
+  }
+  if (!status.ok()) {
+    PrintError(status.message());
+    return kExitUsage;
+  }
+  StatusOr<MergeSummary> merged = MergeShards(dirs[0]);
+  if (!merged.ok()) {
+    PrintError(merged.status().message());
+    return kExitJobFailed;
+  }
+  const MergeSummary& m = *merged;
+  for (int shard : m.absent_journals) {
+    std::fprintf(stderr, "parsimony: shard %d/%d wrote no journal (never started?)\n", shard,
+                 m.shard_count);
+  }
+  for (const auto& [input, message] : m.failures) {
+    std::fprintf(stderr, "parsimony: failed: %s: %s\n", input.c_str(), message.c_str());
+  }
+  for (const std::string& input : m.missing) {
+    std::fprintf(stderr, "parsimony: missing: %s\n", input.c_str());
+  }
+  if (!quiet || !m.missing.empty() || m.failed > 0) {
+    std::printf("merge %s: %d input(s) in %d shard(s): %d done, %d failed, %zu missing, %d "
+                "done twice%s%s\n",
+                m.command.c_str(), m.planned, m.shard_count, m.done, m.failed, m.missing.size(),
+                m.duplicated, m.merged_journal.empty() ? "" : "; joined into ",
+                m.merged_journal.c_str());
+  }
+  if (!m.missing.empty() || m.failed > 0) {
+    PrintError(std::to_string(m.missing.size()) + " missing and " + std::to_string(m.failed) +
+               " failed: resubmit the batch (done inputs are skipped), or run it here on " +
+               dirs[0] + " with --retry-failed");
+    return kExitJobFailed;
+  }
+  return kExitOk;
 }
 
 }  // namespace
@@ -379,6 +665,7 @@ int RunCli(const std::vector<std::string>& args) {
     std::printf("parsimony %s\n", PARSIMONY_VERSION);
     return kExitOk;
   }
+  if (name == "merge") return RunMergeCommand({args.begin() + 1, args.end()});
   if (name == "batch") {
     std::vector<std::string> rest(args.begin() + 1, args.end());
     // Two-word commands ("dpp compress") are one table entry.

@@ -35,6 +35,9 @@ struct JobContext {
   // Random seed of the run (recorded in the report).
   uint64_t seed = 0;
   ProgressLine* progress = nullptr;  // never null while a job runs
+  // Runs report through it (progress, energy trace, --time-limit); never
+  // null while a job runs.
+  JobMonitor* monitor = nullptr;
 };
 
 // A file a command reads or writes besides INPUT, -o and --report, named by

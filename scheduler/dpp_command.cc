@@ -146,10 +146,7 @@ class DppCompressCommand final : public Command {
     o.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
     RunSummary summary;
-    auto callback = [&](const TemperingProgress& p) {
-      ctx.progress->Update("dpp compress: " + ctx.input, p.proposals, p.best_energy);
-      return true;
-    };
+    TemperingCallback callback = ctx.monitor->Callback("dpp compress: " + ctx.input);
     const bool tiled = image->pixels.cols > tiles_.tile_px || image->pixels.rows > tiles_.tile_px;
     if (tiled) {
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");

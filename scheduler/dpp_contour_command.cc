@@ -79,10 +79,7 @@ class DppContourCommand final : public Command {
     o.anneal.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
     RunSummary summary;
-    auto callback = [&](const TemperingProgress& p) {
-      ctx.progress->Update("dpp contour: " + ctx.input, p.proposals, p.best_energy);
-      return true;
-    };
+    TemperingCallback callback = ctx.monitor->Callback("dpp contour: " + ctx.input);
     StatusOr<dpp::ContourResult> result =
         dpp::ExtractContour(image->pixels, scribbles->pixels, o, executor, callback, &summary);
     if (!result.ok()) {

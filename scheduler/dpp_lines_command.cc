@@ -42,10 +42,7 @@ class DppLinesCommand final : public Command {
     o.anneal.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
     RunSummary summary;
-    auto callback = [&](const TemperingProgress& p) {
-      ctx.progress->Update("dpp lines: " + ctx.input, p.proposals, p.best_energy);
-      return true;
-    };
+    TemperingCallback callback = ctx.monitor->Callback("dpp lines: " + ctx.input);
     StatusOr<dpp::LineNetwork> network =
         dpp::ExtractLineNetwork(image->pixels, o, executor, callback, &summary);
     if (!network.ok()) return network.status();

@@ -43,10 +43,7 @@ class DppSketchCommand final : public Command {
     o.lines.anneal.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
     RunSummary summary;
-    auto callback = [&](const TemperingProgress& p) {
-      ctx.progress->Update("dpp sketch: " + ctx.input, p.proposals, p.best_energy);
-      return true;
-    };
+    TemperingCallback callback = ctx.monitor->Callback("dpp sketch: " + ctx.input);
     StatusOr<dpp::DppSketch> result =
         dpp::VectorizeByDpp(image->pixels, o, executor, callback, &summary);
     if (!result.ok()) return result.status();

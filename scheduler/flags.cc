@@ -143,6 +143,19 @@ void FlagParser::Add(Flag flag) {
   flags_.push_back(std::move(flag));
 }
 
+void FlagParser::SetShortName(const std::string& name, char short_name) {
+  for (Flag& f : flags_) {
+    CHECK(f.short_name != short_name) << "duplicate option -" << short_name;
+  }
+  for (Flag& f : flags_) {
+    if (f.name == name) {
+      f.short_name = short_name;
+      return;
+    }
+  }
+  LOG(FATAL) << "no option --" << name;
+}
+
 void FlagParser::AddBool(const std::string& name, bool* target, std::string help) {
   Flag f;
   f.name = name;

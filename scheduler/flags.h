@@ -75,6 +75,8 @@ class FlagParser {
   // An empty value is refused: "-o ''" is a mistake, not "no output".
   void AddString(const std::string& name, std::string* target, std::string help,
                  char short_name = 0);
+  // Gives an option added earlier a one-letter form ("-j 4" for --jobs).
+  void SetShortName(const std::string& name, char short_name);
   // Names a field that no flag sets but that a flag stands for in messages
   // (ImageLoadOptions.max_pixels for --max-pixels, set through a copy).
   void MapField(const std::string& field, const std::string& name);

@@ -53,4 +53,46 @@ void ProgressLine::Finish() {
   }
 }
 
+JobMonitor::JobMonitor(ProgressLine* progress, double time_limit_seconds)
+    : progress_(progress),
+      time_limit_(time_limit_seconds),
+      start_(std::chrono::steady_clock::now()) {}
+
+TemperingCallback JobMonitor::Callback(std::string stage) {
+  return [this, stage = std::move(stage)](const TemperingProgress& p) {
+    return Record(stage, p.proposals, p.best_energy);
+  };
+}
+
+bool JobMonitor::Record(const std::string& stage, int64_t x, double best_energy) {
+  progress_->Update(stage, x, best_energy);
+  if (x < last_x_ - offset_) offset_ = last_x_;  // a new run
+  last_x_ = x + offset_;
+  last_ = {last_x_, best_energy};
+  if (seen_++ % stride_ == 0) {
+    points_.push_back(last_);
+    if (static_cast<int>(points_.size()) >= kMaxPoints) {
+      std::vector<std::pair<int64_t, double>> kept;
+      for (size_t i = 0; i < points_.size(); i += 2) kept.push_back(points_[i]);
+      points_ = std::move(kept);
+      stride_ *= 2;
+    }
+  }
+  if (time_limit_ > 0 &&
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() >
+          time_limit_) {
+    cut_ = true;
+    return false;
+  }
+  return true;
+}
+
+nlohmann::json JobMonitor::Trace() const {
+  if (points_.empty()) return nullptr;
+  nlohmann::json points = nlohmann::json::array();
+  for (const auto& [x, e] : points_) points.push_back({x, e});
+  if (last_.first > points_.back().first) points.push_back({last_.first, last_.second});
+  return {{"x", x_name_}, {"points", points}};
+}
+
 }  // namespace parsimony::scheduler

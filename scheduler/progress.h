@@ -5,8 +5,15 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/tempering.h"
 
 namespace parsimony::scheduler {
 
@@ -30,6 +37,48 @@ class ProgressLine {
   bool enabled_;
   bool shown_ = false;
   std::chrono::steady_clock::time_point start_, last_;
+};
+
+// What a job's Monte Carlo runs report between rounds: it feeds the
+// progress line, keeps a short trace of the best energy against proposals
+// for the report, and stops the run at the job's time limit (the run then
+// ends with its best state so far, which the command writes as usual).
+class JobMonitor {
+ public:
+  // time_limit_seconds <= 0: no limit.
+  JobMonitor(ProgressLine* progress, double time_limit_seconds);
+
+  // For TemperingOptions' callback: shows `stage`, records, and returns
+  // false once the time limit has passed.
+  TemperingCallback Callback(std::string stage);
+  // The same for runs that count something else than proposals (a tree
+  // search's nodes): x must grow within one run; a run that starts again
+  // from 0 continues the trace where the last one ended.
+  bool Record(const std::string& stage, int64_t x, double best_energy);
+  void Stage(const std::string& stage) { progress_->Update(stage); }
+
+  // Whether a run was stopped by the time limit.
+  bool cut() const { return cut_; }
+  double time_limit_seconds() const { return time_limit_; }
+  // {"x": "proposals", "points": [[x, best], ...]} with at most kMaxPoints
+  // points spread over the whole run; null when nothing was recorded.
+  nlohmann::json Trace() const;
+  void set_trace_x(std::string name) { x_name_ = std::move(name); }
+
+  static constexpr int kMaxPoints = 100;
+
+ private:
+  ProgressLine* progress_;
+  double time_limit_;
+  bool cut_ = false;
+  std::chrono::steady_clock::time_point start_;
+  std::string x_name_ = "proposals";
+  // Points kept every stride_-th record; halved when full, so the trace
+  // covers the whole run at any length.
+  std::vector<std::pair<int64_t, double>> points_;
+  int64_t stride_ = 1, seen_ = 0;
+  int64_t offset_ = 0, last_x_ = 0;
+  std::pair<int64_t, double> last_{-1, 0};
 };
 
 }  // namespace parsimony::scheduler

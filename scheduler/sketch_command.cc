@@ -99,10 +99,7 @@ class SketchCommand final : public Command {
     options.seed = ctx.seed;
     options.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
-    auto callback = [&](const TemperingProgress& p) {
-      ctx.progress->Update("sketch: exploring " + ctx.input, p.proposals, p.best_energy);
-      return true;
-    };
+    TemperingCallback callback = ctx.monitor->Callback("sketch: exploring " + ctx.input);
     ctx.progress->Update("sketch: skeleton " + ctx.input);
     StatusOr<sk::SketchResult> result =
         sk::VectorizeSketch(image->pixels, options, constraints, executor, callback);

@@ -19,6 +19,7 @@ PACKAGES=(
   nlohmann-json3-dev                    # JSON reports, journals, constraint files
   librsvg2-bin                          # tests render SVG with rsvg-convert
   chromium                              # tests: SVG renders the same in a browser
+  slurm-wlm munge                       # tests: a real Slurm cluster runs a sharded batch (label cluster)
 )
 
 missing=()

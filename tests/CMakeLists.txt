@@ -1,6 +1,7 @@
 # One test executable per source file; labels: unit (< 1 s), integration
-# (a few seconds, real files or processes) and quality (slow result checks on
-# small generated inputs). `ctest -L unit` runs the quick ones alone.
+# (a few seconds, real files or processes), quality (slow result checks on
+# small generated inputs) and cluster (a Slurm cluster started for the test;
+# needs root). `ctest -L unit` runs the quick ones alone.
 
 add_library(parsimony_test_support STATIC
   support/cliparts.cc
@@ -44,3 +45,4 @@ add_subdirectory(engine)
 add_subdirectory(io)
 add_subdirectory(models)
 add_subdirectory(scheduler)
+add_subdirectory(cluster)

@@ -3,9 +3,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <set>
+#include <thread>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "tests/io/temp_dir.h"
 
@@ -107,12 +110,12 @@ TEST(BatchTest, JournalIgnoresATornLastLine) {
       "{\"input\":\"a.png\",\"status\":\"ok\"}\n{\"input\":\"b.png\",\"sta");
   auto journal = Journal::Open(path);
   ASSERT_TRUE(journal.ok());
-  EXPECT_NE(journal->Find("a.png"), nullptr);
-  EXPECT_EQ(journal->Find("b.png"), nullptr);
+  EXPECT_NE(journal->Find(InputKey("a.png")), nullptr);
+  EXPECT_EQ(journal->Find(InputKey("b.png")), nullptr);
   ASSERT_TRUE(journal->Append({{"input", "b.png"}, {"status", "ok"}}).ok());
   auto reread = Journal::Open(path);
   ASSERT_TRUE(reread.ok());
-  EXPECT_NE(reread->Find("b.png"), nullptr);  // on a fresh line, readable
+  EXPECT_NE(reread->Find(InputKey("b.png")), nullptr);  // on a fresh line, readable
   EXPECT_EQ(reread->size(), 2u);
 }
 
@@ -126,7 +129,7 @@ TEST(BatchTest, FailuresAreRecordedAndTheBatchGoesOnThenResumes) {
   o.inputs = {dir.File("in")};
   o.output_dir = dir.File("out");
   int runs = 0;
-  auto job = [&](const BatchItem& item, nlohmann::json*) {
+  auto job = [&](const BatchItem& item, int, nlohmann::json*) {
     ++runs;
     if (item.input.find("2.png") != std::string::npos) return DataLoss("bad");
     return Status::Ok();
@@ -143,11 +146,176 @@ TEST(BatchTest, FailuresAreRecordedAndTheBatchGoesOnThenResumes) {
   EXPECT_EQ(second->skipped, 4);
   EXPECT_EQ(runs, 0);
 
+  EXPECT_EQ(second->failed_earlier, 1);  // still a failure until retried
+
   o.retry_failed = true;
   auto third = RunBatch(o, job);
   ASSERT_TRUE(third.ok());
   EXPECT_EQ(runs, 1);
   EXPECT_EQ(third->failed, 1);
+  EXPECT_EQ(third->failed_earlier, 0);
+}
+
+// in/, ./in/ and /abs/in name the same inputs: a resume through any of them
+// finds the journal's entries.
+TEST(BatchTest, SpellingsOfOnePathAreOneInput) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("in"));
+  dir.Write("in/a.png", "x");
+  dir.Write("in/b.png", "x");
+  const auto cwd = std::filesystem::current_path();
+  std::filesystem::current_path(dir.File(""));
+  BatchOptions o;
+  o.output_dir = "out";
+  int runs = 0;
+  auto job = [&](const BatchItem&, int, nlohmann::json*) {
+    ++runs;
+    return Status::Ok();
+  };
+  for (const std::string& spelling :
+       std::vector<std::string>{"in", "./in/", dir.File("in"), "in/../in"}) {
+    o.inputs = {spelling};
+    auto s = RunBatch(o, job);
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+  }
+  std::filesystem::current_path(cwd);
+  EXPECT_EQ(runs, 2);
+}
+
+TEST(BatchTest, OtherOptionsMakeNewJobs) {
+  TempDir dir;
+  dir.Write("a.png", "x");
+  BatchOptions o;
+  o.inputs = {dir.File("a.png")};
+  o.output_dir = dir.File("out");
+  o.options_fingerprint = "lambda=0.5";
+  int runs = 0;
+  auto job = [&](const BatchItem&, int, nlohmann::json*) {
+    ++runs;
+    return Status::Ok();
+  };
+  ASSERT_TRUE(RunBatch(o, job).ok());
+  ASSERT_TRUE(RunBatch(o, job).ok());
+  EXPECT_EQ(runs, 1);
+  o.options_fingerprint = "lambda=0.8";
+  auto changed = RunBatch(o, job);
+  ASSERT_TRUE(changed.ok());
+  EXPECT_EQ(changed->changed, 1);
+  EXPECT_EQ(runs, 2);
+}
+
+TEST(BatchTest, ASecondBatchOnALiveJournalIsRefusedWithTheHoldersPid) {
+  TempDir dir;
+  dir.Write("a.png", "x");
+  BatchOptions o;
+  o.inputs = {dir.File("a.png")};
+  o.output_dir = dir.File("out");
+  Status inner;
+  auto job = [&](const BatchItem&, int, nlohmann::json*) {
+    // While this batch runs, another on the same directory is refused...
+    auto second = RunBatch(o, [](const BatchItem&, int, nlohmann::json*) { return Status::Ok(); });
+    inner = second.status();
+    return Status::Ok();
+  };
+  ASSERT_TRUE(RunBatch(o, job).ok());
+  ASSERT_FALSE(inner.ok());
+  EXPECT_NE(inner.message().find("pid " + std::to_string(::getpid())), std::string::npos)
+      << inner.message();
+  // ...and once it has ended, the lock is gone.
+  o.inputs = {dir.Write("b.png", "x")};
+  EXPECT_TRUE(RunBatch(o, [](const BatchItem&, int, nlohmann::json*) { return Status::Ok(); }).ok());
+}
+
+TEST(BatchTest, AResumeRemovesItsOwnStaleTemporariesOnly) {
+  TempDir dir;
+  dir.Write("a.png", "x");
+  std::filesystem::create_directories(dir.File("out"));
+  const std::string mine = dir.Write("out/a.svg.tmp.12345.0", "half");
+  const std::string report = dir.Write("out/a.json.tmp.999.3", "half");
+  const std::string other = dir.Write("out/z.svg.tmp.12345.0", "another shard's");
+  const std::string lookalike = dir.Write("out/a.svg.tmp.notes", "not a temporary");
+  BatchOptions o;
+  o.inputs = {dir.File("a.png")};
+  o.output_dir = dir.File("out");
+  o.output_extension = ".svg";
+  auto s = RunBatch(o, [](const BatchItem&, int, nlohmann::json*) { return Status::Ok(); });
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->stale_temporaries, 2);
+  EXPECT_FALSE(std::filesystem::exists(mine));
+  EXPECT_FALSE(std::filesystem::exists(report));
+  EXPECT_TRUE(std::filesystem::exists(other));
+  EXPECT_TRUE(std::filesystem::exists(lookalike));
+}
+
+TEST(BatchTest, ManifestGivesPathsRelativeToItselfAndPerImageOptions) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("set/img"));
+  dir.Write("set/img/a.png", "x");
+  dir.Write("set/img/b.png", "x");
+  const std::string manifest = dir.Write(
+      "set/list.txt",
+      "# scans of week 1\nimg/a.png\n\n{\"input\": \"img/b.png\", \"lambda\": 0.8}\n");
+  BatchOptions o;
+  o.manifest = manifest;
+  o.output_dir = dir.File("out");
+  auto plan = PlanBatch(o);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  ASSERT_EQ(plan->size(), 2u);
+  EXPECT_EQ((*plan)[0].key, InputKey(dir.File("set/img/a.png")));
+  EXPECT_TRUE((*plan)[0].options.empty());
+  EXPECT_EQ((*plan)[1].options["lambda"], 0.8);
+
+  dir.Write("set/bad.txt", "img/a.png\n{\"lambda\": 0.8}\n");
+  o.manifest = dir.File("set/bad.txt");
+  plan = PlanBatch(o);
+  ASSERT_FALSE(plan.ok());
+  EXPECT_NE(plan.status().message().find("line 2"), std::string::npos);
+  dir.Write("set/missing.txt", "img/nothere.png\n");
+  o.manifest = dir.File("set/missing.txt");
+  EXPECT_NE(PlanBatch(o).status().message().find("nothere.png"), std::string::npos);
+}
+
+// -j runs every image exactly once, the largest first, and shares threads.
+TEST(BatchTest, ConcurrentJobsRunEachImageOnceLargestFirst) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("in"));
+  for (int i = 0; i < 12; ++i) {
+    cv::Mat img(16 + 8 * ((i * 7) % 12), 32, CV_8UC1, cv::Scalar(255));
+    cv::imwrite(dir.File("in/" + std::to_string(i) + ".png"), img);
+  }
+  BatchOptions o;
+  o.inputs = {dir.File("in")};
+  o.output_dir = dir.File("out");
+  o.jobs = 3;
+  o.threads = 3;
+  std::mutex mutex;
+  std::vector<int> rows_in_start_order;
+  std::multiset<std::string> ran;
+  std::set<int> thread_counts;
+  auto job = [&](const BatchItem& item, int threads, nlohmann::json*) {
+    {
+      std::lock_guard<std::mutex> hold(mutex);
+      ran.insert(item.key);
+      thread_counts.insert(threads);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    return Status::Ok();
+  };
+  auto on_event = [&](const BatchEvent& e) {  // events come one at a time
+    if (e.kind == BatchEvent::Kind::kJobStart) {
+      rows_in_start_order.push_back(cv::imread(e.item->input, cv::IMREAD_UNCHANGED).rows);
+    }
+  };
+  auto s = RunBatch(o, job, on_event);
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->succeeded, 12);
+  EXPECT_EQ(ran.size(), 12u);
+  EXPECT_EQ(std::set<std::string>(ran.begin(), ran.end()).size(), 12u);
+  EXPECT_TRUE(std::is_sorted(rows_in_start_order.rbegin(), rows_in_start_order.rend()));
+  EXPECT_TRUE(thread_counts.count(1));
+  auto journal = Journal::Open(s->journal_path);
+  ASSERT_TRUE(journal.ok());
+  EXPECT_EQ(journal->size(), 12u);
 }
 
 }  // namespace

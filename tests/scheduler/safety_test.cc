@@ -183,8 +183,10 @@ const std::vector<Case>& Cases() {
       {"CorruptJpegScan", "check {d}/corrupt.jpg", 1, {"corrupt.jpg", "damaged"}},
       {"DamagedJpegAccepted", "sketch {d}/t50.jpg --quiet --accept-damaged -o {d}/a.svg", 0,
        {"warning", "t50.jpg", "damaged"}, {"error"}, {{"{d}/a.svg", State::kSvg}}},
-      {"DamagedJpegInABatch", "batch sketch {d}/in -o {d}/out --quiet", 1, {"bad.jpg", "damaged"},
-       {}, {{"{d}/out/good.svg", State::kSvg}, {"{d}/out/bad.svg", State::kAbsent}}},
+      // One line for the image, one for the batch's summary.
+      {"DamagedJpegInABatch", "batch sketch {d}/in -o {d}/out --quiet", 1,
+       {"bad.jpg", "damaged", "1 of 2 input(s) failed"},
+       {}, {{"{d}/out/good.svg", State::kSvg}, {"{d}/out/bad.svg", State::kAbsent}}, 2},
       // --- One line, no library noise -----------------------------------------
       {"TruncatedPng", "check {d}/t.png", 1, {"t.png", "truncated"}, {"libpng error"}},
       {"TruncatedBmp", "check {d}/t.bmp", 1, {"t.bmp", "corrupt or truncated"}, {"imdecode_"}},
