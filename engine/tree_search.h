@@ -64,6 +64,9 @@ class TreeSearch {
     int64_t leaves = 0;
     int64_t expansions = 0;
     int64_t nodes = 0;
+    // (leaves so far, energy) each time the best complete solution
+    // improved: the run's energy trace.
+    std::vector<std::pair<int64_t, double>> improvements;
     RunSummary summary;
   };
 
@@ -147,6 +150,7 @@ class TreeSearch {
       result->found = true;
       result->best_energy = n.energy;
       result->best = n.payload;
+      result->improvements.emplace_back(result->leaves, n.energy);
     }
   }
 

@@ -19,6 +19,7 @@
 #include "scheduler/flags.h"
 #include "scheduler/parallel.h"
 #include "scheduler/progress.h"
+#include "scheduler/report_command.h"
 
 #ifndef PARSIMONY_VERSION
 #define PARSIMONY_VERSION "unknown"
@@ -666,6 +667,7 @@ int RunCli(const std::vector<std::string>& args) {
     return kExitOk;
   }
   if (name == "merge") return RunMergeCommand({args.begin() + 1, args.end()});
+  if (name == "report") return RunReportCommand({args.begin() + 1, args.end()});
   if (name == "batch") {
     std::vector<std::string> rest(args.begin() + 1, args.end());
     // Two-word commands ("dpp compress") are one table entry.

@@ -127,6 +127,8 @@ class ClipartCommand final : public Command {
     StatusOr<cl::ClipartResult> result =
         cl::VectorizeClipart(image->pixels, labels, options, executor);
     if (!result.ok()) return result.status();
+    ctx.monitor->set_trace_x("leaves");
+    for (const auto& [leaves, energy] : result->trace) ctx.monitor->AddPoint(leaves, energy);
 
     if (!dump_segmentation_.empty()) {
       PARSIMONY_RETURN_IF_ERROR(io::WritePng(dump_segmentation_, LabelColors(result->labels)));

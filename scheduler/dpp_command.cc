@@ -420,18 +420,8 @@ class DppDecompressCommand final : public Command {
                                " makes " + FormatNumber(std::round(out_pixels)) +
                                " pixels, more than --max-pixels allows; lower --scale");
     }
-    dpp::CompressedImage points;
-    points.width = in->width;
-    points.height = in->height;
     bool gray = true;
-    for (const auto& p : in->points) {
-      points.points.push_back({p.x, p.y});
-      points.colors.push_back({p.b / 255.0, p.g / 255.0, p.r / 255.0});
-      gray = gray && p.r == p.g && p.g == p.b;
-    }
-    if (gray) {
-      for (auto& c : points.colors) c = {c[0], 0, 0};
-    }
+    const dpp::CompressedImage points = FromPointImage(*in, &gray);
     // RenderPoints' size.
     const int width = std::max(1, static_cast<int>(std::lround(in->width * scale_)));
     const int height = std::max(1, static_cast<int>(std::lround(in->height * scale_)));
@@ -471,6 +461,22 @@ std::unique_ptr<Command> MakeDppCompressCommand() {
 }
 std::unique_ptr<Command> MakeDppDecompressCommand() {
   return std::make_unique<DppDecompressCommand>();
+}
+
+models::dpp::CompressedImage FromPointImage(const io::PointImage& in, bool* gray) {
+  models::dpp::CompressedImage points;
+  points.width = in.width;
+  points.height = in.height;
+  *gray = true;
+  for (const auto& p : in.points) {
+    points.points.push_back({p.x, p.y});
+    points.colors.push_back({p.b / 255.0, p.g / 255.0, p.r / 255.0});
+    *gray = *gray && p.r == p.g && p.g == p.b;
+  }
+  if (*gray) {
+    for (auto& c : points.colors) c = {c[0], 0, 0};
+  }
+  return points;
 }
 
 }  // namespace parsimony::scheduler

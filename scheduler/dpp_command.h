@@ -3,12 +3,18 @@
 
 #include <memory>
 
+#include "io/dpp_format.h"
+#include "models/dpp/compression.h"
 #include "scheduler/command.h"
 
 namespace parsimony::scheduler {
 
 std::unique_ptr<Command> MakeDppCompressCommand();
 std::unique_ptr<Command> MakeDppDecompressCommand();
+
+// The points of a .dpp file as the model renders them (colours in [0, 1],
+// BGR; `*gray` when every point is gray, then the first channel alone).
+models::dpp::CompressedImage FromPointImage(const io::PointImage& in, bool* gray);
 
 }  // namespace parsimony::scheduler
 

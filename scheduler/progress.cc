@@ -66,6 +66,17 @@ TemperingCallback JobMonitor::Callback(std::string stage) {
 
 bool JobMonitor::Record(const std::string& stage, int64_t x, double best_energy) {
   progress_->Update(stage, x, best_energy);
+  AddPoint(x, best_energy);
+  if (time_limit_ > 0 &&
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() >
+          time_limit_) {
+    cut_ = true;
+    return false;
+  }
+  return true;
+}
+
+void JobMonitor::AddPoint(int64_t x, double best_energy) {
   if (x < last_x_ - offset_) offset_ = last_x_;  // a new run
   last_x_ = x + offset_;
   last_ = {last_x_, best_energy};
@@ -78,13 +89,6 @@ bool JobMonitor::Record(const std::string& stage, int64_t x, double best_energy)
       stride_ *= 2;
     }
   }
-  if (time_limit_ > 0 &&
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() >
-          time_limit_) {
-    cut_ = true;
-    return false;
-  }
-  return true;
 }
 
 nlohmann::json JobMonitor::Trace() const {

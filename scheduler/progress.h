@@ -56,6 +56,8 @@ class JobMonitor {
   // from 0 continues the trace where the last one ended.
   bool Record(const std::string& stage, int64_t x, double best_energy);
   void Stage(const std::string& stage) { progress_->Update(stage); }
+  // A trace point known only after the run (a tree search's leaves).
+  void AddPoint(int64_t x, double best_energy);
 
   // Whether a run was stopped by the time limit.
   bool cut() const { return cut_; }

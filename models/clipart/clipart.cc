@@ -58,6 +58,7 @@ StatusOr<ClipartResult> VectorizeClipart(const cv::Mat& bgr, const cv::Mat& labe
   out.energy = found->terms;
   out.roots = found->roots;
   out.nodes = found->nodes;
+  out.trace = found->trace;
   out.leaves = found->leaves;
   out.expansions = found->expansions;
   out.summary = found->summary;

@@ -47,6 +47,8 @@ struct ClipartResult {
   EnergyTerms energy;
   int regions = 0, xjunctions = 0, roots = 0;
   int64_t nodes = 0, leaves = 0, expansions = 0;
+  // Best energy against leaves during the tree search (SearchResult::trace).
+  std::vector<std::pair<int64_t, double>> trace;
   cv::Mat labels;  // final segmentation (CV_32S)
   cv::Mat render;  // the layers rasterized (8-bit BGR), for reports
   RunSummary summary;

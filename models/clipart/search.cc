@@ -547,6 +547,10 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
   out.roots = num_roots;
   int best = -1;
   for (int i = 0; i < num_roots; ++i) {
+    for (const auto& [leaves, energy] : results[i].improvements) {
+      const double best_so_far = out.trace.empty() ? energy : std::min(out.trace.back().second, energy);
+      out.trace.emplace_back(out.leaves + leaves, best_so_far);
+    }
     out.nodes += results[i].nodes;
     out.leaves += results[i].leaves;
     out.expansions += results[i].expansions;
@@ -555,6 +559,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     }
   }
   if (best < 0) return Internal("the clipart search reached no complete decomposition");
+  out.trace.emplace_back(out.leaves, results[best].best_energy);
   out.found = true;
   out.summary = results[best].summary;
   Decomposition d = results[best].best;

@@ -102,6 +102,9 @@ struct SearchResult {
   int64_t expansions = 0;
   bool found = false;
   RunSummary summary;
+  // Best energy of the tree search against leaves: the roots' trees one
+  // after the other (in root order, so the same for any thread count).
+  std::vector<std::pair<int64_t, double>> trace;
   // Seconds of the tree search, the merge of touching layers, and the final
   // joint refit.
   double tree_seconds = 0, merge_seconds = 0, refit_seconds = 0;

@@ -43,3 +43,8 @@ add_dependencies(tiles_test parsimony)
 parsimony_add_test(NAME batch_cli_test SOURCE batch_cli_test.cc LABEL integration TIMEOUT 600
                    LIBS parsimony::io nlohmann_json::nlohmann_json)
 add_dependencies(batch_cli_test parsimony)
+# `parsimony report`: real batches, their page opened in headless Chromium.
+parsimony_add_test(NAME report_test SOURCE report_test.cc LABEL integration
+                   LIBS parsimony_cli nlohmann_json::nlohmann_json)
+target_compile_definitions(report_test PRIVATE PARSIMONY_CHROMIUM="${CHROMIUM}")
+add_dependencies(report_test parsimony)
