@@ -6,6 +6,7 @@ add_library(parsimony_io STATIC
   file_util.cc
   image.cc
   image_codecs.cc
+  image_metrics.cc
   json_report.cc
   svg.cc
 )

@@ -7,6 +7,7 @@
 
 #include "engine/rng.h"
 #include "io/image.h"
+#include "io/image_metrics.h"
 #include "io/svg.h"
 #include "models/clipart/clipart.h"
 #include "scheduler/parallel.h"
@@ -163,7 +164,7 @@ class ClipartCommand final : public Command {
         std::to_string(transparent) + " semi-transparent) from " +
         std::to_string(result->regions) + " regions, " + std::to_string(result->xjunctions) +
         " X-junctions, " + std::to_string(result->nodes) + " nodes";
-    return nlohmann::json{
+    nlohmann::json out{
         {"brief", brief},
         {"layers", layers},
         {"num_layers", shapes.size()},
@@ -187,6 +188,13 @@ class ClipartCommand final : public Command {
                        {"search_merge", result->merge_seconds},
                        {"search_refit", result->refit_seconds},
                        {"finalize", result->finalize_seconds}}}};
+    // The layers as the model rasterized them (before tracing) against the
+    // input: what the search optimized, in the figure users compare.
+    if (result->render.size() == image->pixels.size() &&
+        result->render.type() == image->pixels.type()) {
+      out["ssim"] = io::Ssim(image->pixels, result->render);
+    }
+    return out;
   }
 
  private:

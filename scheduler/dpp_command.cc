@@ -13,9 +13,11 @@
 #include <vector>
 
 #include <Eigen/Eigenvalues>
+#include <opencv2/imgproc.hpp>
 
 #include "io/dpp_format.h"
 #include "io/image.h"
+#include "io/image_metrics.h"
 #include "io/svg.h"
 #include "models/dpp/compression.h"
 #include "scheduler/dpp_tiled.h"
@@ -33,6 +35,22 @@ uint8_t ToByte(double v) {
 
 // The model's points as the .dpp format's (8-bit RGB; the model's channels
 // are OpenCV's B, G, R, or one gray).
+// What a user of a codec asks first: how close the decoded file (its
+// quantized points, as `dpp decompress` renders them) is to the input.
+void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json* result) {
+  bool gray = true;
+  const dpp::CompressedImage points = FromPointImage(file, &gray);
+  const cv::Mat decoded = dpp::RenderPoints(points, gray ? 1 : 3, 1.0);
+  cv::Mat reference = input;
+  if (input.channels() != decoded.channels()) {
+    cv::cvtColor(input, reference, decoded.channels() == 1 ? cv::COLOR_BGR2GRAY
+                                                           : cv::COLOR_GRAY2BGR);
+  }
+  if (reference.size() != decoded.size() || reference.depth() != CV_8U) return;
+  (*result)["ssim"] = io::Ssim(reference, decoded);
+  (*result)["psnr_db"] = io::Psnr(reference, decoded);
+}
+
 io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray) {
   io::PointImage out;
   out.width = points.width;
@@ -177,6 +195,7 @@ class DppCompressCommand final : public Command {
         {"bytes", bytes.size()},
         {"bits_per_pixel", 8.0 * bytes.size() / pixels},
         {"run", RunReport(summary)}};
+    AddQuality(image->pixels, out, &result);
     if (budget > 0) {
       result["budget_bytes"] = budget;
       result["resizes"] = resizes;
@@ -234,6 +253,7 @@ class DppCompressCommand final : public Command {
         {"bits_per_pixel", 8.0 * bytes.size() / (double(image.cols) * image.rows)},
         {"tiles", tiles},
         {"runs", runs + 1}};
+    AddQuality(image, out, &result);
     if (budget > 0) result["budget_bytes"] = budget;
     return result;
   }

@@ -2,8 +2,6 @@
 // out as one HTML page (see report_command.h).
 #include "scheduler/report_command.h"
 
-#include "scheduler/dpp_command.h"
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>

@@ -6,14 +6,13 @@
 add_library(parsimony_test_support STATIC
   support/cliparts.cc
   support/drawings.cc
-  support/metrics.cc
   support/networks.cc
   support/photos.cc
   support/test_main.cc
 )
 target_include_directories(parsimony_test_support PUBLIC ${PARSIMONY_ROOT})
 target_link_libraries(parsimony_test_support PUBLIC
-  parsimony::engine ${OpenCV_LIBS} GTest::gtest glog::glog)
+  parsimony::engine parsimony::io ${OpenCV_LIBS} GTest::gtest glog::glog)
 target_compile_definitions(parsimony_test_support PUBLIC
   PARSIMONY_RSVG_CONVERT="${RSVG_CONVERT}"
   PARSIMONY_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -1,18 +1,14 @@
-// Image comparison used by tests to judge renders and reconstructions.
+// Image comparison used by tests to judge renders and reconstructions: the
+// same SSIM and PSNR the reports give (io/image_metrics.h).
 #ifndef PARSIMONY_TESTS_SUPPORT_METRICS_H_
 #define PARSIMONY_TESTS_SUPPORT_METRICS_H_
 
-#include <opencv2/core.hpp>
+#include "io/image_metrics.h"
 
 namespace parsimony::testing {
 
-// Mean SSIM (Wang et al. 2004: 11x11 Gaussian window, sigma 1.5, K1 = 0.01,
-// K2 = 0.03, L = 255) of two 8-bit images of equal size; colour images are
-// averaged over channels.
-double Ssim(const cv::Mat& a, const cv::Mat& b);
-
-// PSNR in dB of two 8-bit images of equal size (infinity when identical).
-double Psnr(const cv::Mat& a, const cv::Mat& b);
+using io::Psnr;
+using io::Ssim;
 
 }  // namespace parsimony::testing
 

@@ -1,4 +1,4 @@
-#include "tests/support/metrics.h"
+#include "io/image_metrics.h"
 
 #include <cmath>
 #include <limits>
@@ -6,7 +6,7 @@
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
 
-namespace parsimony::testing {
+namespace parsimony::io {
 
 namespace {
 
@@ -54,4 +54,4 @@ double Psnr(const cv::Mat& a, const cv::Mat& b) {
   return 10 * std::log10(255.0 * 255.0 / mse);
 }
 
-}  // namespace parsimony::testing
+}  // namespace parsimony::io
