@@ -39,6 +39,11 @@ struct TreeSearchOptions {
   // the minimum among siblings before exponentiation, so any scale is safe.
   double temperature = 1.0;
   uint64_t seed = 0;
+  // Asked before each expansion; true ends the search as a spent budget
+  // does (USER_ABORTED; the best complete solution so far, or a greedy
+  // completion of the most promising node). Searches on several threads
+  // may share one, so it must be thread-safe. Empty: never.
+  std::function<bool()> should_stop;
 
   Status Check() const;
 };
@@ -99,6 +104,11 @@ class TreeSearch {
       if (result.expansions >= options_.max_expansions) {
         result.summary.termination = Termination::kBudgetExhausted;
         result.summary.message = "expansion budget spent";
+        break;
+      }
+      if (options_.should_stop && options_.should_stop()) {
+        result.summary.termination = Termination::kUserAborted;
+        result.summary.message = "stopped by the caller";
         break;
       }
       Expand(Select(rng), generate, rng, &result);

@@ -121,6 +121,8 @@ class ClipartCommand final : public Command {
     }
     cl::ClipartOptions options = options_;
     options.search.use_xjunctions = !no_xjunctions_;
+    JobMonitor* monitor = ctx.monitor;
+    options.search.should_stop = [monitor] { return monitor->Expired(); };
     options.seed = ctx.seed ^ ctx.image_id;
     if (!opaque_.empty()) options.opaque_points = *ParsePoints(opaque_);
     OpenMpExecutor executor(ctx.num_threads);

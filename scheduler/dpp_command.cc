@@ -214,6 +214,8 @@ class DppCompressCommand final : public Command {
                                     ParallelExecutor& executor) const {
     TiledCompressionOptions t;
     t.run = o;
+    JobMonitor* monitor = ctx.monitor;
+    t.should_stop = [monitor] { return monitor->Expired(); };
     t.run.model.max_points = -1;
     t.tiles = tiles_;
     t.total_points = o.model.max_points;
@@ -227,17 +229,23 @@ class DppCompressCommand final : public Command {
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
       if (budget <= 0 || (size <= budget && size >= std::ceil(0.9 * budget))) break;
+      if (ctx.monitor->cut()) break;  // no rerun past --time-limit
       const double per_point =
           std::max(0.5, double(size - fixed) / std::max<size_t>(1, out.points.size() - 4));
       const int next = PointsFor(0.95 * budget, fixed, per_point);
       if (size < budget && next <= t.total_points) break;  // the image needs no more
       t.total_points = next;
     }
+    if (budget > 0 && static_cast<int64_t>(bytes.size()) > budget && ctx.monitor->cut()) {
+      return ResourceExhausted("stopped at --time-limit with " + std::to_string(bytes.size()) +
+                               " bytes, more than --bytes " + std::to_string(budget) +
+                               ": give it more time");
+    }
     if (budget > 0 && static_cast<int64_t>(bytes.size()) > budget) {
       return Internal("the tiled file has " + std::to_string(bytes.size()) + " bytes, more than "
                       "--bytes " + std::to_string(budget) + " after 3 runs; give a larger --bytes");
     }
-    if (budget > 0 && static_cast<double>(bytes.size()) < 0.9 * budget) {
+    if (budget > 0 && static_cast<double>(bytes.size()) < 0.9 * budget && !ctx.monitor->cut()) {
       std::fprintf(stderr,
                    "parsimony: warning: %s: %zu bytes of --bytes %lld: the image needs no more\n",
                    ctx.input.c_str(), bytes.size(), static_cast<long long>(budget));

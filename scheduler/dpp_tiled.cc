@@ -56,10 +56,13 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
   PARSIMONY_RETURN_IF_ERROR(options.run.Check());
   const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, options.tiles);
   SerialExecutor serial;
+  const TemperingCallback go_on = [&](const TemperingProgress&) {
+    return !(options.should_stop && options.should_stop());
+  };
   if (tiles.size() == 1) {
     dpp::CompressRunOptions o = options.run;
     if (options.total_points >= 0) o.model.max_points = options.total_points;
-    return dpp::CompressImage(image, o, executor);
+    return dpp::CompressImage(image, o, executor, go_on);
   }
 
   // Shares of the points: by each tile's residual error after a coarse fit,
@@ -91,7 +94,7 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
           o.proposals = std::max<int64_t>(
               30000, options.run.proposals * caps[t.index] / std::max(1, options.total_points));
         }
-        return dpp::CompressImage(image(t.padded), o, serial);
+        return dpp::CompressImage(image(t.padded), o, serial, go_on);
       });
   if (!parts.ok()) return parts.status();
 
@@ -128,7 +131,10 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
     rows = std::max(rows, t.row + 1);
   }
   const int band = options.seam_px, margin = options.seam_px;
-  for (int pass = 1; pass <= 2; ++pass) {
+  // Past a time limit the seams stay as the tiles left them: a visible
+  // border beats a job that overruns its limit several times.
+  const bool stopped = options.should_stop && options.should_stop();
+  for (int pass = 1; pass <= 2 && !stopped; ++pass) {
     std::vector<Tile> bands;
     std::vector<cv::Rect2d> free;
     for (const Tile& t : tiles) {

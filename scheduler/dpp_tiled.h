@@ -7,8 +7,11 @@
 #ifndef PARSIMONY_SCHEDULER_DPP_TILED_H_
 #define PARSIMONY_SCHEDULER_DPP_TILED_H_
 
+#include <functional>
+
 #include "engine/executor.h"
 #include "engine/status.h"
+
 #include "models/dpp/compression.h"
 #include "scheduler/tiles.h"
 
@@ -26,6 +29,10 @@ struct TiledCompressionOptions {
   // 100 left the leaf photo's border bands 0.017 SSIM below its inner
   // ones; 1000 brings them within 0.007 for 25 % more time.
   int seam_proposals_per_point = 1000;
+  // Asked between rounds from the tiles' threads (so it must be
+  // thread-safe); true stops every tile's run with its best state so far
+  // (--time-limit). Empty: never.
+  std::function<bool()> should_stop;
 };
 
 // Tiled compression of `image`; `executor` runs the tiles (each tile's

@@ -67,13 +67,16 @@ TemperingCallback JobMonitor::Callback(std::string stage) {
 bool JobMonitor::Record(const std::string& stage, int64_t x, double best_energy) {
   progress_->Update(stage, x, best_energy);
   AddPoint(x, best_energy);
+  return !Expired();
+}
+
+bool JobMonitor::Expired() {
   if (time_limit_ > 0 &&
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count() >
           time_limit_) {
     cut_ = true;
-    return false;
   }
-  return true;
+  return cut_;
 }
 
 void JobMonitor::AddPoint(int64_t x, double best_energy) {

@@ -3,6 +3,7 @@
 #ifndef PARSIMONY_SCHEDULER_PROGRESS_H_
 #define PARSIMONY_SCHEDULER_PROGRESS_H_
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdint>
@@ -59,6 +60,9 @@ class JobMonitor {
   // A trace point known only after the run (a tree search's leaves).
   void AddPoint(int64_t x, double best_energy);
 
+  // Whether the time limit has passed (then cut() is true). Thread-safe,
+  // for runs on several threads (tiles).
+  bool Expired();
   // Whether a run was stopped by the time limit.
   bool cut() const { return cut_; }
   double time_limit_seconds() const { return time_limit_; }
@@ -72,7 +76,7 @@ class JobMonitor {
  private:
   ProgressLine* progress_;
   double time_limit_;
-  bool cut_ = false;
+  std::atomic<bool> cut_{false};
   std::chrono::steady_clock::time_point start_;
   std::string x_name_ = "proposals";
   // Points kept every stride_-th record; halved when full, so the trace

@@ -438,6 +438,9 @@ void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions&
   for (bool merged = true; merged;) {
     merged = false;
     const int n = static_cast<int>(d.layers.size());
+    // Past the caller's stop the layers stay as they are: each trial costs
+    // a refit, and a cut search leaves many.
+    if (o.should_stop && o.should_stop()) break;
     for (int a = 0; a < n && !merged; ++a) {
       for (int b = a + 1; b < n && !merged; ++b) {
         if (d.layers[a].opaque != d.layers[b].opaque) continue;
@@ -537,6 +540,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     // nearly equal (small regions) and the tree grows wide.
     t.max_expansions = int64_t{30} * n / num_roots + 100;
     t.seed = SplitMix64(options.seed ^ SplitMix64(0x434c4950ULL + i));  // "CLIP"
+    t.should_stop = options.should_stop;
     Search search(t);
     results[i] = search.Run({roots[i]}, [&](const Decomposition& d, Rng& rng) {
       return searcher.Expand(d, rng);

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "engine/executor.h"
@@ -23,6 +24,9 @@
 namespace parsimony::models::clipart {
 
 struct SearchOptions {
+  // Thread-safe; true ends every root's tree search with its best so far
+  // (TreeSearchOptions::should_stop). Empty: never.
+  std::function<bool()> should_stop;
   // Eq. 5.2 weight of simplicity against fidelity. Range: [0, 1]. The
   // thesis uses 0.1 for clean cliparts and 0.5 for photographs.
   double lambda = 0.1;

@@ -320,3 +320,52 @@ TEST(BatchTest, ConcurrentJobsRunEachImageOnceLargestFirst) {
 
 }  // namespace
 }  // namespace parsimony::scheduler
+
+namespace parsimony::scheduler {
+namespace {
+
+// Shards of one batch, one of them never started, one input failed and one
+// done by two shards (a task resubmitted with another count would do that):
+// merge counts each and lists what is missing.
+TEST(BatchTest, MergeCountsDoneFailedMissingAndTwiceDoneAgainstThePlan) {
+  TempDir dir;
+  std::filesystem::create_directories(dir.File("in"));
+  for (int i = 0; i < 6; ++i) dir.Write("in/" + std::to_string(i) + ".png", "x");
+  BatchOptions o;
+  o.inputs = {dir.File("in")};
+  o.output_dir = dir.File("out");
+  o.command = "sketch";
+  o.shard_count = 3;
+  auto job = [](const BatchItem& item, int, nlohmann::json*) {
+    return item.input.find("4.png") != std::string::npos ? DataLoss("broken") : Status::Ok();
+  };
+  for (int s : {0, 1}) {  // shard 2 never runs
+    o.shard_index = s;
+    ASSERT_TRUE(RunBatch(o, job).ok());
+  }
+  // Shard 1 also did input 0 (shard 0's).
+  auto journal = Journal::Open(dir.File("out/journal.shard-1-of-3.jsonl"));
+  ASSERT_TRUE(journal.ok());
+  const std::string key0 = InputKey(dir.File("in/0.png"));
+  ASSERT_TRUE(journal->Append({{"input", dir.File("in/0.png")}, {"key", key0}, {"status", "ok"}}).ok());
+
+  auto merged = MergeShards(dir.File("out"));
+  ASSERT_TRUE(merged.ok()) << merged.status().ToString();
+  EXPECT_EQ(merged->planned, 6);
+  EXPECT_EQ(merged->done, 3);    // 0, 1, 3
+  EXPECT_EQ(merged->failed, 1);  // 4
+  EXPECT_EQ(merged->duplicated, 1);
+  EXPECT_EQ(merged->missing.size(), 2u);  // 2 and 5, shard 2's
+  EXPECT_EQ(merged->absent_journals, std::vector<int>{2});
+  ASSERT_EQ(merged->failures.size(), 1u);
+  EXPECT_EQ(merged->failures[0].second, "broken");
+  // The union is a journal an unsharded rerun resumes from.
+  auto all = Journal::Open(dir.File("out/journal.jsonl"));
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all->size(), 4u);
+
+  EXPECT_FALSE(MergeShards(dir.File("in")).ok());  // no plan there
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
