@@ -17,6 +17,21 @@ namespace parsimony::io {
 // than failing the report. Thread-safe.
 Status WriteJson(const std::string& path, const nlohmann::json& value);
 
+// `value` on one line (JSON lines: journals, progress events). Like
+// WriteJson, strings that are not valid UTF-8 (file names need not be) get
+// U+FFFD for the bad bytes instead of an exception.
+std::string JsonLine(const nlohmann::json& value);
+
+// Length of the well-formed UTF-8 sequence at s[i] (i < s.size()), or 0
+// (overlong forms, surrogates and code points above U+10FFFF are not well
+// formed).
+size_t Utf8SequenceLength(const std::string& s, size_t i);
+
+// `s` with every byte that is not part of well-formed UTF-8 written as
+// \xNN (and a backslash as \\), so that any file name becomes a distinct
+// JSON string: keys that must tell names apart use it.
+std::string EscapeInvalidUtf8(const std::string& s);
+
 // Reads and parses the JSON file at `path`. Errors: those of ReadFile, and
 // kDataLoss for a syntax error, whose message gives the file, the line and
 // column and byte offset of the error, and what the parser expected.

@@ -19,6 +19,7 @@
 
 #include "io/file_util.h"
 #include "io/image.h"
+#include "io/json_report.h"
 
 namespace parsimony::scheduler {
 namespace fs = std::filesystem;
@@ -58,7 +59,8 @@ std::string InputKey(const std::string& path) {
   fs::path absolute = fs::absolute(path, ec);
   if (ec) absolute = path;
   fs::path canonical = fs::weakly_canonical(absolute, ec);
-  return (ec ? absolute.lexically_normal() : canonical).string();
+  // File names need not be UTF-8; JSON strings must be.
+  return io::EscapeInvalidUtf8((ec ? absolute.lexically_normal() : canonical).string());
 }
 
 std::string JournalName(int shard_index, int shard_count) {
@@ -299,7 +301,7 @@ const nlohmann::json* Journal::Find(const std::string& key) const {
 }
 
 Status Journal::Append(const nlohmann::json& entry) {
-  const std::string line = entry.dump() + "\n";
+  const std::string line = io::JsonLine(entry) + "\n";
   const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
   if (fd < 0) {
     return FailedPrecondition("cannot open batch journal \"" + path_ +
@@ -445,12 +447,12 @@ Status WritePlan(const BatchOptions& options, const std::vector<BatchItem>& all)
                                {"options", options.options_fingerprint},
                                {"inputs", inputs}};
   return io::WriteFileAtomically((fs::path(options.output_dir) / "batch-plan.json").string(),
-                                 plan.dump(1) + "\n");
+                                 io::JsonLine(plan) + "\n");
 }
 
 std::string ItemFingerprint(const BatchOptions& options, const BatchItem& item) {
   return item.options.empty() ? options.options_fingerprint
-                              : options.options_fingerprint + "+" + item.options.dump();
+                              : options.options_fingerprint + "+" + io::JsonLine(item.options);
 }
 
 }  // namespace
@@ -645,7 +647,7 @@ StatusOr<MergeSummary> MergeShards(const std::string& dir) {
       summary.missing.push_back(item.input);
       continue;
     }
-    merged += latest->dump() + "\n";
+    merged += io::JsonLine(*latest) + "\n";
     if (ok > 0) {
       ++summary.done;
       if (ok > 1) ++summary.duplicated;

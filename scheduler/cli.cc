@@ -384,7 +384,7 @@ std::string Fingerprint(const std::string& command, const nlohmann::json& values
   for (const auto& [name, value] : values.items()) {
     if (!RunOnlyOptions().count(name)) kept[name] = value;
   }
-  const std::string text = command + " " + kept.dump();
+  const std::string text = command + " " + io::JsonLine(kept);
   uint64_t h = 0xcbf29ce484222325ULL;
   for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ULL;
   char buf[17];
@@ -405,7 +405,7 @@ std::string FormatDuration(double seconds) {
 }
 
 void PrintJsonLine(const nlohmann::json& event) {
-  const std::string line = event.dump() + "\n";
+  const std::string line = io::JsonLine(event) + "\n";
   std::fputs(line.c_str(), stderr);
   std::fflush(stderr);
 }

@@ -54,35 +54,6 @@ namespace fs = std::filesystem;
 // ---------------------------------------------------------------------------
 // Text.
 
-// Length of the well-formed UTF-8 sequence at s[i], or 0 (overlong forms,
-// surrogates and code points above U+10FFFF are not well formed).
-size_t Utf8SequenceLength(const std::string& s, size_t i) {
-  const auto byte = [&](size_t k) { return static_cast<unsigned char>(s[k]); };
-  const unsigned char c = byte(i);
-  if (c < 0x80) return 1;
-  size_t n = 0;
-  unsigned char lo = 0x80, hi = 0xBF;  // range of the second byte
-  if (c >= 0xC2 && c <= 0xDF) {
-    n = 2;
-  } else if (c >= 0xE0 && c <= 0xEF) {
-    n = 3;
-    if (c == 0xE0) lo = 0xA0;
-    if (c == 0xED) hi = 0x9F;
-  } else if (c >= 0xF0 && c <= 0xF4) {
-    n = 4;
-    if (c == 0xF0) lo = 0x90;
-    if (c == 0xF4) hi = 0x8F;
-  } else {
-    return 0;
-  }
-  if (i + n > s.size()) return 0;
-  if (byte(i + 1) < lo || byte(i + 1) > hi) return 0;
-  for (size_t k = 2; k < n; ++k) {
-    if (byte(i + k) < 0x80 || byte(i + k) > 0xBF) return 0;
-  }
-  return n;
-}
-
 // Text from a file (a path, an error message) as HTML text or attribute
 // value. File names need not be UTF-8 and the page is, so a byte that is not
 // part of well-formed UTF-8 becomes U+FFFD, as do control characters HTML
@@ -93,7 +64,7 @@ std::string Html(const std::string& s) {
   out.reserve(s.size());
   for (size_t i = 0; i < s.size();) {
     const unsigned char c = static_cast<unsigned char>(s[i]);
-    const size_t n = Utf8SequenceLength(s, i);
+    const size_t n = io::Utf8SequenceLength(s, i);
     if (n == 0) {
       out += kReplacement;
       ++i;

@@ -336,3 +336,25 @@ TEST(BatchCliTest, ProgressJsonWritesOneEventPerLine) {
 
 }  // namespace
 }  // namespace parsimony::scheduler
+
+namespace parsimony::scheduler {
+namespace {
+
+// Archives from older systems have Latin-1 file names; JSON strings must be
+// UTF-8. The batch must neither crash on them nor redo them on resume.
+TEST(BatchCliTest, FileNamesThatAreNotUtf8AreJournaledAndResumed) {
+  io::TempDir dir;
+  WriteDrawings(dir, "in", 1);
+  fs::rename(dir.File("in/d0.png"), dir.File("in/caf\xE9.png"));
+  const std::string cmd = "batch sketch " + dir.File("in") + " -o " + dir.File("out");
+  const Outcome first = RunParsimony(cmd);
+  ASSERT_EQ(first.code, 0) << first.err;
+  EXPECT_TRUE(fs::exists(dir.File("out/caf\xE9.svg")));
+  const Outcome again = RunParsimony(cmd);
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_NE(again.out.find("0 done now, 1 already done"), std::string::npos) << again.out;
+  EXPECT_EQ(RunParsimony("report " + dir.File("out")).code, 0);
+}
+
+}  // namespace
+}  // namespace parsimony::scheduler
