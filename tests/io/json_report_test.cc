@@ -87,3 +87,20 @@ TEST(JsonReportTest, MissingFileAndUnwritableDirectory) {
 
 }  // namespace
 }  // namespace parsimony::io
+
+namespace parsimony::io {
+namespace {
+
+TEST(JsonLineTest, FileNamesThatAreNotUtf8NeitherThrowNorCollide) {
+  const std::string latin1 = "caf\xE9.png";
+  EXPECT_EQ(JsonLine({{"input", latin1}}), "{\"input\":\"caf\xEF\xBF\xBD.png\"}");
+  // Escaped keys stay distinct from each other and from what they look like.
+  EXPECT_EQ(EscapeInvalidUtf8(latin1), "caf\\xE9.png");
+  EXPECT_NE(EscapeInvalidUtf8(latin1), EscapeInvalidUtf8("caf\\xE9.png"));
+  EXPECT_NE(EscapeInvalidUtf8("caf\xE9.png"), EscapeInvalidUtf8("caf\xE8.png"));
+  EXPECT_EQ(EscapeInvalidUtf8("caf\xC3\xA9.png"), "caf\xC3\xA9.png");  // valid UTF-8 kept
+  EXPECT_NO_THROW(JsonLine({{"key", EscapeInvalidUtf8("\xFF\xFE")}}).size());
+}
+
+}  // namespace
+}  // namespace parsimony::io
