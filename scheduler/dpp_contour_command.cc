@@ -51,9 +51,19 @@ class DppContourCommand final : public Command {
                  Bounds::Closed(1000, 1e10), "AnnealOptions.proposals");
     flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "AnnealOptions.num_chains");
+    flags.AddBool("anywhere", &options_.model.scribbles.anywhere,
+                  "the object may be anywhere its colours are, also where no blue stroke "
+                  "reaches (the thesis); by default only what the blue strokes touch");
+    flags.AddString("color-model", &color_model_,
+                    "mixture (a Gaussian mixture per scribble colour class) or nearest (the "
+                    "thesis: nearest scribbled colour after an 11 px mean filter)");
   }
 
   Status CheckOptions() const override {
+    if (color_model_ != "mixture" && color_model_ != "nearest") {
+      return InvalidArgument("option --color-model expects mixture or nearest, got '" +
+                             color_model_ + "'");
+    }
     if (scribbles_.empty()) {
       return InvalidArgument(
           "--scribbles PATH is required: an image the size of the input with blue "
@@ -75,6 +85,9 @@ class DppContourCommand final : public Command {
     if (!scribbles.ok()) return scribbles.status();
 
     dpp::ContourRunOptions o = options_;
+    o.model.scribbles.color_model = color_model_ == "nearest"
+                                        ? dpp::ScribbleOptions::ColorModel::kNearest
+                                        : dpp::ScribbleOptions::ColorModel::kMixture;
     o.anneal.seed = ctx.seed;
     o.anneal.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
@@ -110,6 +123,7 @@ class DppContourCommand final : public Command {
 
  private:
   dpp::ContourRunOptions options_;
+  std::string color_model_ = "mixture";
   std::string scribbles_;
 };
 

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <set>
@@ -16,6 +17,7 @@
 #include <flann/flann.hpp>
 #include <glog/logging.h>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/ml.hpp>
 
 #include "models/dpp/lines.h"
 
@@ -25,8 +27,13 @@ Status ScribbleOptions::Check() const {
   std::ostringstream err;
   if (tolerance < 0 || tolerance > 127) {
     err << "ScribbleOptions.tolerance = " << tolerance << " must be in [0, 127]";
-  } else if (blur_px < 1 || blur_px % 2 == 0) {
-    err << "ScribbleOptions.blur_px = " << blur_px << " must be odd and >= 1";
+  } else if (blur_px != -1 && (blur_px < 1 || blur_px % 2 == 0)) {
+    err << "ScribbleOptions.blur_px = " << blur_px << " must be odd and >= 1, or -1";
+  } else if (mixture_components < 1 || mixture_components > 16) {
+    err << "ScribbleOptions.mixture_components = " << mixture_components
+        << " must be in [1, 16]";
+  } else if (!(unreached_factor >= 0 && unreached_factor <= 1)) {
+    err << "ScribbleOptions.unreached_factor = " << unreached_factor << " must be in [0, 1]";
   } else {
     return Status::Ok();
   }
@@ -126,6 +133,113 @@ std::vector<float> NearestSquaredDistance(const cv::Mat& blurred, std::vector<fl
 
 }  // namespace
 
+namespace {
+
+// Per pixel of `samples` (one row per pixel, `dim` float columns), the log
+// density of a Gaussian mixture fitted to `colors` (interleaved, `dim` per
+// pixel). EM's k-means start draws from OpenCV's thread-local generator: it
+// is seeded here so that a run depends on the inputs only.
+std::vector<double> MixtureLogLikelihood(const std::vector<float>& colors, int dim,
+                                         const cv::Mat& samples, const ScribbleOptions& options) {
+  const int n = static_cast<int>(colors.size()) / dim;
+  // Long strokes give tens of thousands of pixels; a few thousand, evenly
+  // spread along them, fit as well.
+  const int kMaxTraining = 4000;
+  const int stride = std::max(1, n / kMaxTraining);
+  cv::Mat train(0, dim, CV_64F);
+  for (int i = 0; i < n; i += stride) {
+    cv::Mat row(1, dim, CV_64F);
+    for (int c = 0; c < dim; ++c) row.at<double>(0, c) = colors[static_cast<size_t>(i) * dim + c];
+    train.push_back(row);
+  }
+  // A component needs more distinct samples than parameters.
+  const int k = std::max(1, std::min(options.mixture_components, train.rows / (4 * dim + 4)));
+  cv::Ptr<cv::ml::EM> em = cv::ml::EM::create();
+  em->setClustersNumber(k);
+  em->setCovarianceMatrixType(cv::ml::EM::COV_MAT_GENERIC);
+  em->setTermCriteria(cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-4));
+  const uint64 saved = cv::theRNG().state;
+  cv::theRNG().state = 0x5343524942ULL;  // "SCRIB"
+  const bool trained = em->trainEM(train);
+  cv::theRNG().state = saved;
+  std::vector<double> out(static_cast<size_t>(samples.rows));
+  // Colour differences below a grey level are noise: the covariances get
+  // that much at least, so that a flat stroke does not make a spike.
+  const double floor = 1e-4;
+  std::vector<cv::Mat> covs;
+  cv::Mat means, weights;
+  if (trained) {
+    em->getCovs(covs);
+    means = em->getMeans();
+    weights = em->getWeights();
+  } else {
+    cv::Mat mean, cov;
+    cv::calcCovarMatrix(train, cov, mean, cv::COVAR_NORMAL | cv::COVAR_ROWS | cv::COVAR_SCALE,
+                        CV_64F);
+    covs = {cov};
+    means = mean;
+    weights = cv::Mat::ones(1, 1, CV_64F);
+  }
+  const int m = means.rows;
+  std::vector<cv::Mat> inverse(m);
+  std::vector<double> log_norm(m);
+  for (int j = 0; j < m; ++j) {
+    cv::Mat cov = covs[j] + cv::Mat::eye(dim, dim, CV_64F) * floor;
+    inverse[j] = cov.inv(cv::DECOMP_CHOLESKY);
+    log_norm[j] = std::log(std::max(1e-300, weights.at<double>(0, j))) -
+                  0.5 * (dim * std::log(2 * M_PI) + std::log(cv::determinant(cov)));
+  }
+  std::vector<double> d(dim), terms(m);
+  for (int i = 0; i < samples.rows; ++i) {
+    const float* p = samples.ptr<float>(i);
+    double best = -std::numeric_limits<double>::infinity();
+    for (int j = 0; j < m; ++j) {
+      const double* mu = means.ptr<double>(j);
+      for (int c = 0; c < dim; ++c) d[c] = p[c] - mu[c];
+      double q = 0;
+      for (int a = 0; a < dim; ++a) {
+        const double* row = inverse[j].ptr<double>(a);
+        double s = 0;
+        for (int b = 0; b < dim; ++b) s += row[b] * d[b];
+        q += d[a] * s;
+      }
+      terms[j] = log_norm[j] - 0.5 * q;
+      best = std::max(best, terms[j]);
+    }
+    double sum = 0;
+    for (int j = 0; j < m; ++j) sum += std::exp(terms[j] - best);
+    out[static_cast<size_t>(i)] = best + std::log(sum);
+  }
+  return out;
+}
+
+// What the user means by "this object": the object-coloured areas the
+// blue strokes touch. Others keep a fraction of their H.
+void KeepReachedFromObjectStrokes(const cv::Mat& scribbles, const ScribbleOptions& options,
+                                  cv::Mat& h) {
+  cv::Mat object = h > 0.5f;
+  cv::Mat labels;
+  const int n = cv::connectedComponents(object, labels, 8, CV_32S);
+  std::vector<char> reached(static_cast<size_t>(n), 0);
+  const int t = options.tolerance;
+  for (int y = 0; y < scribbles.rows; ++y) {
+    const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
+    const int* l = labels.ptr<int>(y);
+    for (int x = 0; x < scribbles.cols; ++x) {
+      if (s[x][0] >= 255 - t && s[x][1] <= t && s[x][2] <= t) reached[l[x]] = 1;
+    }
+  }
+  for (int y = 0; y < h.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    float* p = h.ptr<float>(y);
+    for (int x = 0; x < h.cols; ++x) {
+      if (l[x] > 0 && !reached[l[x]]) p[x] *= static_cast<float>(options.unreached_factor);
+    }
+  }
+}
+
+}  // namespace
+
 StatusOr<cv::Mat> ForegroundProbability(const cv::Mat& image, const cv::Mat& scribbles,
                                         const ScribbleOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
@@ -140,8 +254,11 @@ StatusOr<cv::Mat> ForegroundProbability(const cv::Mat& image, const cv::Mat& scr
   CHECK_EQ(scribbles.type(), CV_8UC3);
   cv::Mat f, blurred;
   image.convertTo(f, CV_MAKETYPE(CV_32F, image.channels()), 1.0 / 255);
-  if (options.blur_px > 1) {
-    cv::blur(f, blurred, cv::Size(options.blur_px, options.blur_px));
+  const int blur_px = options.blur_px != -1 ? options.blur_px
+                     : options.color_model == ScribbleOptions::ColorModel::kNearest ? 11
+                                                                                     : 3;
+  if (blur_px > 1) {
+    cv::blur(f, blurred, cv::Size(blur_px, blur_px));
   } else {
     blurred = f.clone();
   }
@@ -165,14 +282,25 @@ StatusOr<cv::Mat> ForegroundProbability(const cv::Mat& image, const cv::Mat& scr
                            " pixel: draw at least one blue (object) and one red (background) "
                            "stroke, pure RGB 0,0,255 and 255,0,0");
   }
-  const std::vector<float> d_fg = NearestSquaredDistance(blurred, std::move(fg));
-  const std::vector<float> d_bg = NearestSquaredDistance(blurred, std::move(bg));
   cv::Mat h(image.size(), CV_32F);
   float* out = h.ptr<float>();
-  for (size_t i = 0; i < d_fg.size(); ++i) {
-    const double sum = double(d_fg[i]) + d_bg[i];
-    out[i] = sum > 0 ? static_cast<float>(d_bg[i] / sum) : 0.5f;
+  if (options.color_model == ScribbleOptions::ColorModel::kNearest) {
+    const std::vector<float> d_fg = NearestSquaredDistance(blurred, std::move(fg));
+    const std::vector<float> d_bg = NearestSquaredDistance(blurred, std::move(bg));
+    for (size_t i = 0; i < d_fg.size(); ++i) {
+      const double sum = double(d_fg[i]) + d_bg[i];
+      out[i] = sum > 0 ? static_cast<float>(d_bg[i] / sum) : 0.5f;
+    }
+  } else {
+    const cv::Mat samples = blurred.reshape(1, static_cast<int>(blurred.total()));
+    const std::vector<double> l_fg = MixtureLogLikelihood(fg, dim, samples, options);
+    const std::vector<double> l_bg = MixtureLogLikelihood(bg, dim, samples, options);
+    for (size_t i = 0; i < l_fg.size(); ++i) {
+      // p_fg / (p_fg + p_bg), from log-likelihoods without overflow.
+      out[i] = static_cast<float>(1 / (1 + std::exp(std::clamp(l_bg[i] - l_fg[i], -60.0, 60.0))));
+    }
   }
+  if (!options.anywhere) KeepReachedFromObjectStrokes(scribbles, options, h);
   return h;
 }
 

@@ -51,9 +51,30 @@ struct ScribbleOptions {
   // Largest difference per channel (0..255) from pure blue or pure red for
   // a scribble pixel to count; in [0, 127] so that no pixel is both.
   int tolerance = 60;
+  // How H(i | 1) comes from the scribbled colours.
+  //   kMixture: a Gaussian mixture per class (cv::ml::EM, full covariances,
+  //     `mixture_components` each) fitted to the scribbled pixels' colours,
+  //     H = p_obj / (p_obj + p_bg). Textured and multi-coloured objects are
+  //     several components, not one nearest colour. (BSDS scribbles, see
+  //     docs/BENCHMARKS.md.)
+  //   kNearest: the thesis' eq. 6.15, distances to the nearest scribbled
+  //     colour of each class after the `blur_px` mean filter.
+  enum class ColorModel { kMixture, kNearest };
+  ColorModel color_model = ColorModel::kMixture;
+  // Components per class for kMixture, in [1, 16].
+  int mixture_components = 5;
   // Side (px) of the mean filter applied to the image before colours are
-  // compared (Î of eq. 6.15); odd, >= 1 (1: no filter).
-  int blur_px = 11;
+  // compared (Î of eq. 6.15); odd, >= 1 (1: no filter), or -1: 11 for
+  // kNearest (the thesis', which averages texture out) and 3 for kMixture
+  // (a mixture models texture itself, and a wide filter would erase
+  // objects a few pixels thin).
+  int blur_px = -1;
+  // Where the object may be. false: only what the blue strokes reach: an
+  // area the colours call object (H > 0.5) that holds no blue pixel is
+  // background (H scaled by `unreached_factor`), so a second object of the
+  // same colour elsewhere is not taken in. true: anywhere (the thesis).
+  bool anywhere = false;
+  double unreached_factor = 0.2;
 
   Status Check() const;
 };

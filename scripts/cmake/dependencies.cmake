@@ -2,7 +2,7 @@
 # sees in one place what Parsimony needs and which Debian package brings it
 # (scripts/setup.sh installs them).
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs ximgproc)  # libopencv-dev libopencv-contrib-dev
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs ml ximgproc)  # libopencv-dev libopencv-contrib-dev
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)                                # libeigen3-dev
 find_package(OpenMP REQUIRED COMPONENTS CXX)                               # g++ (libgomp)
 find_package(nlohmann_json 3 REQUIRED)                                     # nlohmann-json3-dev

@@ -130,6 +130,59 @@ TEST(ForegroundProbabilityTest, StrokesWithinTheToleranceCount) {
   EXPECT_FALSE(ForegroundProbability(scene.image, off, ScribbleOptions()).ok());
 }
 
+// Two objects of one colour, a blue stroke on the left one: the right one is
+// not "this object" (unless --anywhere).
+TEST(ForegroundProbabilityTest, OnlyWhatTheBlueStrokesReachIsObject) {
+  cv::Mat image(120, 200, CV_8UC3, cv::Scalar(60, 150, 90));
+  cv::rectangle(image, cv::Rect(20, 30, 50, 60), cv::Scalar(200, 90, 170), cv::FILLED);
+  cv::rectangle(image, cv::Rect(130, 30, 50, 60), cv::Scalar(200, 90, 170), cv::FILLED);
+  cv::Mat scribbles(image.size(), CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::line(scribbles, {35, 60}, {55, 60}, cv::Scalar(255, 0, 0), 3);
+  cv::rectangle(scribbles, cv::Rect(8, 18, 74, 84), cv::Scalar(0, 0, 255), 2);
+  ScribbleOptions o;
+  auto h = ForegroundProbability(image, scribbles, o);
+  ASSERT_TRUE(h.ok()) << h.status().ToString();
+  EXPECT_GT(cv::mean((*h)(cv::Rect(25, 35, 40, 50)))[0], 0.8);
+  EXPECT_LT(cv::mean((*h)(cv::Rect(135, 35, 40, 50)))[0], 0.25);
+  o.anywhere = true;
+  h = ForegroundProbability(image, scribbles, o);
+  ASSERT_TRUE(h.ok());
+  EXPECT_GT(cv::mean((*h)(cv::Rect(135, 35, 40, 50)))[0], 0.8);
+}
+
+// A striped two-colour, noisy object on a background that shares neither
+// colour: both colour models find it (the real-photo difference between
+// them is in docs/BENCHMARKS.md).
+TEST(ForegroundProbabilityTest, BothColourModelsFindAStripedNoisyObject) {
+  cv::Mat image(120, 160, CV_8UC3, cv::Scalar(40, 160, 60));
+  cv::Mat mask(image.size(), CV_8UC1, cv::Scalar(0));
+  cv::circle(mask, {80, 60}, 40, cv::Scalar(255), cv::FILLED);
+  cv::Mat object(image.size(), CV_8UC3);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      object.at<cv::Vec3b>(y, x) = ((x / 6) % 2) ? cv::Vec3b(30, 40, 200) : cv::Vec3b(210, 200, 40);
+    }
+  }
+  object.copyTo(image, mask);
+  cv::Mat noise(image.size(), CV_8UC3);
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(12));
+  cv::add(image, noise, image);
+  cv::Mat scribbles(image.size(), CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::line(scribbles, {60, 60}, {100, 60}, cv::Scalar(255, 0, 0), 3);
+  cv::circle(scribbles, {80, 60}, 52, cv::Scalar(0, 0, 255), 3);
+  for (auto model : {ScribbleOptions::ColorModel::kMixture, ScribbleOptions::ColorModel::kNearest}) {
+    ScribbleOptions o;
+    o.color_model = model;
+    auto h = ForegroundProbability(image, scribbles, o);
+    ASSERT_TRUE(h.ok());
+    cv::Mat inner, outer;
+    cv::erode(mask, inner, cv::Mat(), {-1, -1}, 6);
+    cv::dilate(mask, outer, cv::Mat(), {-1, -1}, 6);
+    EXPECT_GT(cv::mean(*h, inner)[0], 0.85);
+    EXPECT_LT(cv::mean(*h, 255 - outer)[0], 0.15);
+  }
+}
+
 TEST(ForegroundProbabilityTest, BadScribblesSayWhatToDo) {
   const ContourScene scene =
       parsimony::testing::GenerateContourScene(parsimony::testing::ContourSceneOptions());
