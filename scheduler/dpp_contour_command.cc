@@ -51,6 +51,10 @@ class DppContourCommand final : public Command {
                  Bounds::Closed(1000, 1e10), "AnnealOptions.proposals");
     flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "AnnealOptions.num_chains");
+    flags.AddDouble("min-edge", &options_.model.length_b_fraction,
+                    "edges shorter than about half this fraction of the image diagonal pay the "
+                    "short-edge prior: lower keeps smaller details (thin parts, small objects)",
+                    Bounds::Open(0, 1), "ContourOptions.length_b_fraction");
     flags.AddBool("anywhere", &options_.model.scribbles.anywhere,
                   "the object may be anywhere its colours are, also where no blue stroke "
                   "reaches (the thesis); by default only what the blue strokes touch");

@@ -466,6 +466,44 @@ cv::Mat RasterizeObject(const DelaunayProcess& process, int width, int height) {
 // ---------------------------------------------------------------------------
 namespace {
 
+// The object is what the blue strokes mark: object triangles that no chain
+// of object triangles (sharing edges) links to one under a blue pixel go
+// back to background. H already keeps most such islands out; the
+// annealing can still leave one where H is near 0.5.
+void RemoveUnreachedObjectFaces(const cv::Mat& scribbles, const ScribbleOptions& options,
+                                DelaunayProcess& process) {
+  const Delaunay& dt = process.triangulation();
+  std::set<FaceHandle> reached;
+  std::vector<FaceHandle> queue;
+  const int t = options.tolerance;
+  FaceHandle hint;
+  for (int y = 0; y < scribbles.rows; ++y) {
+    const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < scribbles.cols; ++x) {
+      if (!(s[x][0] >= 255 - t && s[x][1] <= t && s[x][2] <= t)) continue;
+      hint = dt.locate(Point(x + 0.5, y + 0.5), hint);
+      if (!dt.is_infinite(hint) && process.FaceMark(hint) && reached.insert(hint).second) {
+        queue.push_back(hint);
+      }
+    }
+  }
+  while (!queue.empty()) {
+    const FaceHandle f = queue.back();
+    queue.pop_back();
+    for (int i = 0; i < 3; ++i) {
+      const FaceHandle g = f->neighbor(i);
+      if (!dt.is_infinite(g) && process.FaceMark(g) && reached.insert(g).second) {
+        queue.push_back(g);
+      }
+    }
+  }
+  std::vector<FaceHandle> unreached;
+  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
+    if (process.FaceMark(f) && !reached.count(f)) unreached.push_back(f);
+  }
+  for (FaceHandle f : unreached) process.SetFaceMark(f, 0);
+}
+
 // |∇m| / its 99th percentile (CV_32F); zero where `m` is flat.
 cv::Mat NormalizedGradient(const cv::Mat& m) {
   cv::Mat gx, gy, magnitude;
@@ -515,6 +553,9 @@ StatusOr<ContourResult> ExtractContour(const cv::Mat& image, const cv::Mat& scri
       Anneal(problem, options.anneal, executor, callback, summary);
   DelaunayProcess process(problem);
   process.Restore(best);
+  if (!options.model.scribbles.anywhere) {
+    RemoveUnreachedObjectFaces(scribbles, options.model.scribbles, process);
+  }
 
   ContourResult out;
   out.rings = ChainObjectBoundary(process);
@@ -525,7 +566,10 @@ StatusOr<ContourResult> ExtractContour(const cv::Mat& image, const cv::Mat& scri
   }
   out.num_vertices = static_cast<int>(vertices.size());
   out.num_points = process.num_points();
-  out.num_object_faces = static_cast<int>(best.faces.size());
+  for (auto f = process.triangulation().finite_faces_begin();
+       f != process.triangulation().finite_faces_end(); ++f) {
+    out.num_object_faces += process.FaceMark(f);
+  }
   out.energy = process.Energy();
   return out;
 }

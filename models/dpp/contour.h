@@ -89,9 +89,12 @@ struct ContourOptions {
   // β2 of eq. 6.14 in units of 1/|I| (>= 0): 1 is the thesis' β2 = 1/|I|.
   double beta_boundary = 1;
   // Short-edge sigmoid w_l: steepness a (> 0) and b as a fraction of the
-  // image diagonal, in (0, 1); edges shorter than about b/2 pay.
+  // image diagonal, in (0, 1); edges shorter than about b/2 pay. The line
+  // model's 0.05 (edges under 14 px pay on a 481 x 321 photo) kept legs,
+  // heads and sticks out of every outline: on six BSDS photos mean IoU
+  // 0.77 at 0.02 and 0.79 at 0.01, with more vertices (docs/BENCHMARKS.md).
   double length_a = 5;
-  double length_b_fraction = 0.05;
+  double length_b_fraction = 0.01;
   ScribbleOptions scribbles;
   // The process: poisson (λ of eq. 6.5), relocation radius, point cap.
   // Face marks are always on and edge marks always off, whatever is set.

@@ -334,3 +334,53 @@ TEST(ContourQualityTest, FewerVerticesAsAlphaGrows) {
 
 }  // namespace
 }  // namespace parsimony::models::dpp
+
+namespace parsimony::models::dpp {
+namespace {
+
+// Thin objects (a twig on snow, BSDS 167062) 4 to 8 px wide and about 120 px
+// long on a photo-sized image, bent twice, each marked by one stroke along
+// it: each gives its outline. (The line model's short-edge prior, edges
+// under 14 px paying here, lost all of them.)
+TEST(ContourQualityTest, ThinObjectsAreKept) {
+  for (int width : {4, 6, 8}) {
+    ContourScene scene;
+    scene.image = cv::Mat(320, 480, CV_8UC3, cv::Scalar(225, 230, 235));
+    cv::Mat noise(scene.image.size(), CV_8UC3);
+    cv::theRNG().state = 7 + width;
+    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(6));
+    scene.mask = cv::Mat(scene.image.size(), CV_8UC1, cv::Scalar(0));
+    const std::vector<cv::Point> twig = {{150, 200}, {190, 185 - width}, {230, 190}, {270, 170}};
+    cv::polylines(scene.mask, twig, false, cv::Scalar(255), width);
+    scene.image.setTo(cv::Scalar(40, 55, 70), scene.mask);
+    cv::add(scene.image, noise, scene.image);
+    scene.scribbles = cv::Mat(scene.image.size(), CV_8UC3, cv::Scalar(255, 255, 255));
+    cv::polylines(scene.scribbles, std::vector<cv::Point>{{165, 195}, {190, 185 - width}, {230, 190}},
+                  false, cv::Scalar(255, 0, 0), 1);
+    cv::Mat ring, inner;
+    cv::dilate(scene.mask, ring, cv::Mat(), {-1, -1}, 14);
+    cv::dilate(scene.mask, inner, cv::Mat(), {-1, -1}, 10);
+    scene.scribbles.setTo(cv::Scalar(0, 0, 255), ring - inner);
+    const Outcome r = Extract(scene, Quick(), "thin" + std::to_string(width));
+    EXPECT_GE(r.iou, 0.8) << width << " px wide";  // the old prior: 0.44-0.62
+  }
+}
+
+// Two objects of one colour, a blue stroke on one: the other is not in the
+// outline, unless --anywhere.
+TEST(ContourQualityTest, OnlyTheMarkedObjectIsOutlined) {
+  ContourScene scene = RectangleScene({cv::Rect(15, 30, 50, 60)}, {}, {{{25, 60}, {55, 60}}},
+                                      {{{5, 10}, {150, 10}}, {{5, 110}, {150, 110}}});
+  cv::rectangle(scene.image, cv::Rect(100, 30, 50, 60), cv::Scalar(200, 90, 170), cv::FILLED);
+  const cv::Rect twin(100, 30, 50, 60);
+  const Outcome marked = Extract(scene, Quick(), "marked");
+  EXPECT_GE(marked.iou, 0.9);
+  EXPECT_LT(cv::countNonZero(marked.result.mask(twin)), 0.05 * twin.area());
+  ContourRunOptions anywhere = Quick();
+  anywhere.model.scribbles.anywhere = true;
+  const Outcome both = Extract(scene, anywhere, "anywhere");
+  EXPECT_GT(cv::countNonZero(both.result.mask(twin)), 0.8 * twin.area());
+}
+
+}  // namespace
+}  // namespace parsimony::models::dpp
