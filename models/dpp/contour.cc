@@ -72,7 +72,10 @@ Status ContourOptions::Check() const {
 
 AnnealOptions DefaultContourAnneal() {
   AnnealOptions a;
-  a.proposals = 200000;
+  // On the BSDS photos (481 x 321, scribbles from their human
+  // segmentations) 80,000 gives mean IoU 0.752 in 7.6 s on one core, 200,000
+  // gives 0.771 in 28 s: the last 2 % cost 3.7 times the time.
+  a.proposals = 80000;
   // In pixel units (see ContourEnergy): hot enough at first to flip a
   // triangle of a hundred misclassified pixels, cold enough at the end that
   // a hundredth of a pixel, or a sliver's few pixels of outline at small α,
