@@ -153,14 +153,28 @@ TEST(BatchCliTest, KilledAtTenMomentsAndResumedEndsAsAnUninterruptedRun) {
   const auto reference_names = AllNames(reference_dir);
   ASSERT_EQ(reference.size(), 8u);
 
+  // Moments by progress, not by the clock alone (a loaded machine makes
+  // runs longer or shorter than the reference): moment k waits until k*8/10
+  // images are journaled, then a varying part of one image's time, so the
+  // kills fall before the first write, between writes, inside jobs and
+  // just after a journal line.
+  const double per_image = run_seconds / 8;
   int killed_mid_run = 0;
   for (int k = 0; k < 10; ++k) {
     const std::string out = dir.File("killed" + std::to_string(k));
     pid = Spawn(args_for(out));
-    std::this_thread::sleep_for(std::chrono::duration<double>(run_seconds * (k + 0.5) / 10));
-    ::kill(pid, SIGKILL);
-    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
-    if (WIFSIGNALED(status)) ++killed_mid_run;
+    const size_t target = static_cast<size_t>(k * 8 / 10);
+    bool exited = false;
+    while (!exited && JournalLines(out + "/journal.jsonl").size() < target) {
+      exited = ::waitpid(pid, &status, WNOHANG) == pid;
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+    if (!exited) {
+      std::this_thread::sleep_for(std::chrono::duration<double>(per_image * ((k * 7) % 10) / 10));
+      ::kill(pid, SIGKILL);
+      ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    }
+    if (!exited && WIFSIGNALED(status)) ++killed_mid_run;
     const Outcome resumed =
         RunParsimony("batch sketch " + dir.File("in") + " --chains 2 -j 2 --threads 2 -o " + out);
     ASSERT_EQ(resumed.code, 0) << "moment " << k << ": " << resumed.err;
