@@ -271,25 +271,47 @@ Status ParseShard(const std::string& text, int* index, int* count) {
                          text + "'");
 }
 
+namespace {
+
+// The key an entry is stored under: its "key", or for entries from before
+// keys existed, its input's.
+std::string KeyOf(const nlohmann::json& entry) {
+  return entry.contains("key") && entry["key"].is_string()
+             ? entry["key"].get<std::string>()
+             : InputKey(entry["input"].get<std::string>());
+}
+
+}  // namespace
+
+bool EntryOk(const nlohmann::json& entry) {
+  return entry.contains("status") && entry["status"].is_string() &&
+         entry["status"].get<std::string>() == "ok";
+}
+
 StatusOr<Journal> Journal::Open(const std::string& path) {
   Journal journal;
   journal.path_ = path;
-  std::ifstream in(path);
-  if (!in) return journal;  // a new batch
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    // A line cut short by a crash does not parse; its job reruns.
+  StatusOr<std::string> text = io::ReadFile(path);
+  if (!text.ok()) return journal;  // a new batch (Append says why if it cannot write)
+  size_t begin = 0;
+  while (begin < text->size()) {
+    size_t end = text->find('\n', begin);
+    const bool last = end == std::string::npos;
+    if (last) end = text->size();
+    const std::string line = text->substr(begin, end - begin);
+    begin = end + 1;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     nlohmann::json entry = nlohmann::json::parse(line, nullptr, false);
     if (entry.is_discarded() || !entry.is_object() || !entry.contains("input") ||
-        !entry["input"].is_string()) {
+        !entry["input"].is_string() || !entry.contains("status") ||
+        !entry["status"].is_string()) {
+      // A torn last line is what a crash mid-append leaves, and its job
+      // reruns; any other is damage worth counting.
+      if (!last) ++journal.unreadable_lines_;
       continue;
     }
     // The key first: in `a[k] = std::move(e)` C++17 moves e before a[k].
-    // Entries from before keys existed are keyed by their input now.
-    const std::string key = entry.contains("key") && entry["key"].is_string()
-                                ? entry["key"].get<std::string>()
-                                : InputKey(entry["input"].get<std::string>());
+    const std::string key = KeyOf(entry);
     journal.entries_[key] = std::move(entry);
   }
   return journal;
@@ -331,9 +353,7 @@ Status Journal::Append(const nlohmann::json& entry) {
   }
   ::fsync(fd);
   ::close(fd);
-  const std::string key = entry.contains("key") ? entry["key"].get<std::string>()
-                                               : InputKey(entry["input"].get<std::string>());
-  entries_[key] = entry;
+  entries_[KeyOf(entry)] = entry;
   return Status::Ok();
 }
 
@@ -488,8 +508,7 @@ StatusOr<BatchSummary> RunBatch(const BatchOptions& options, const BatchJob& job
   std::vector<const BatchItem*> todo;
   for (const BatchItem& item : plan) {
     if (const nlohmann::json* done = journal->Find(item.key)) {
-      const bool ok = done->contains("status") && (*done)["status"].is_string() &&
-                      (*done)["status"].get<std::string>() == "ok";
+      const bool ok = EntryOk(*done);
       // Entries from before fingerprints existed count as made with these
       // options: there is no telling, and redoing a finished archive would
       // be the worse surprise.
@@ -590,32 +609,40 @@ StatusOr<BatchSummary> RunBatch(const BatchOptions& options, const BatchJob& job
   return summary;
 }
 
-StatusOr<MergeSummary> MergeShards(const std::string& dir) {
-  const fs::path plan_path = fs::path(dir) / "batch-plan.json";
-  std::ifstream in(plan_path);
-  if (!in) {
-    std::error_code ec;
+StatusOr<BatchPlan> ReadPlan(const std::string& dir) {
+  const std::string path = (fs::path(dir) / "batch-plan.json").string();
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
     if (!fs::is_directory(dir, ec)) return NotFound("\"" + dir + "\" is not a directory");
     return NotFound("\"" + dir + "\" has no batch-plan.json: give the -o directory of a "
                     "batch (the plan is written when a batch or shard starts)");
   }
-  std::stringstream text;
-  text << in.rdbuf();
-  const nlohmann::json plan = nlohmann::json::parse(text.str(), nullptr, false);
-  if (plan.is_discarded() || !plan.contains("inputs") || !plan["inputs"].is_array()) {
-    return DataLoss(plan_path.string() + " is damaged: rerun one shard of the batch to "
-                    "rewrite it");
+  StatusOr<nlohmann::json> file = io::ReadJson(path);
+  if (!file.ok() || !file->is_object() || !file->contains("inputs") ||
+      !(*file)["inputs"].is_array()) {
+    return DataLoss(path + " is damaged: rerun one shard of the batch to rewrite it");
   }
-  MergeSummary summary;
-  summary.command = plan.value("command", "");
-  summary.shard_count = plan.value("shard_count", 1);
-  for (const nlohmann::json& p : plan["inputs"]) {
+  BatchPlan plan;
+  plan.command = file->value("command", "");
+  plan.shard_count = file->value("shard_count", 1);
+  for (const nlohmann::json& p : (*file)["inputs"]) {
+    if (!p.is_object()) continue;
     BatchItem item;
     item.input = p.value("input", "");
     item.key = p.value("key", "");
     item.shard = p.value("shard", 0);
-    summary.items.push_back(item);
+    plan.items.push_back(item);
   }
+  return plan;
+}
+
+StatusOr<MergeSummary> MergeShards(const std::string& dir) {
+  StatusOr<BatchPlan> plan = ReadPlan(dir);
+  if (!plan.ok()) return plan.status();
+  MergeSummary summary;
+  summary.command = plan->command;
+  summary.shard_count = plan->shard_count;
+  summary.items = std::move(plan->items);
   summary.planned = static_cast<int>(summary.items.size());
 
   // Latest entry per key in each shard's journal.
@@ -639,7 +666,7 @@ StatusOr<MergeSummary> MergeShards(const std::string& dir) {
     for (const Journal& journal : journals) {
       const nlohmann::json* e = journal.Find(item.key);
       if (!e) continue;
-      const bool is_ok = e->value("status", "") == "ok";
+      const bool is_ok = EntryOk(*e);
       ok += is_ok;
       if (!latest || is_ok) latest = e;
     }

@@ -99,9 +99,13 @@ Status ShardFromSlurm(int* index, int* count);
 // Parses "I/N" (0-based I) or "auto".
 Status ParseShard(const std::string& text, int* index, int* count);
 
+// Whether a journal entry records a job that succeeded ("status": "ok").
+bool EntryOk(const nlohmann::json& entry);
+
 // An append-only JSON-lines file: one object per finished job, with at least
 // "input" and "status" ("ok" or "failed"). A torn last line (a crash in the
-// middle of a write) is ignored on reading.
+// middle of a write) is ignored on reading; other lines that do not parse
+// are skipped and counted (unreadable_lines).
 class Journal {
  public:
   static StatusOr<Journal> Open(const std::string& path);
@@ -113,10 +117,12 @@ class Journal {
   Status Append(const nlohmann::json& entry);
   const std::string& path() const { return path_; }
   size_t size() const { return entries_.size(); }
+  int unreadable_lines() const { return unreadable_lines_; }
 
  private:
   std::string path_;
   std::map<std::string, nlohmann::json> entries_;
+  int unreadable_lines_ = 0;
 };
 
 struct BatchSummary {
@@ -156,6 +162,17 @@ struct BatchEvent {
 using BatchJob = std::function<Status(const BatchItem&, int threads, nlohmann::json*)>;
 StatusOr<BatchSummary> RunBatch(const BatchOptions& options, const BatchJob& job,
                                 const std::function<void(const BatchEvent&)>& on_event = {});
+
+// The plan every shard writes when it starts (DIR/batch-plan.json): all
+// inputs of all shards, for telling missing inputs from done ones.
+struct BatchPlan {
+  std::string command;
+  int shard_count = 1;
+  std::vector<BatchItem> items;  // input, key and shard set
+};
+// Errors: kNotFound (no directory, or no plan in it; the message says what
+// to give), kDataLoss (a damaged plan).
+StatusOr<BatchPlan> ReadPlan(const std::string& dir);
 
 // What `parsimony merge DIR` finds: the shards' journals joined against the
 // plan the batch wrote (batch-plan.json).

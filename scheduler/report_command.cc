@@ -25,6 +25,7 @@
 #include "io/image.h"
 #include "io/json_report.h"
 #include "models/dpp/compression.h"
+#include "scheduler/batch.h"
 #include "scheduler/cli.h"
 #include "scheduler/dpp_command.h"
 #include "scheduler/flags.h"
@@ -258,7 +259,7 @@ std::string Lower(std::string s) {
 // The batch as its files record it.
 
 struct Entry {
-  std::string key;    // the journal's "key", else its "input"
+  std::string key;    // the journal's key (Journal: "key", else the input's)
   std::string input;  // as given to the batch
   bool ok = false;
   std::string message;  // why it failed
@@ -357,22 +358,9 @@ struct Batch {
 // The plan a batch writes when it (or any shard) starts: every input, so
 // that the page can say which have not run. Optional: older batches have
 // none, and a damaged one only loses that list.
-std::vector<std::pair<std::string, std::string>> ReadPlan(const fs::path& dir) {
-  std::vector<std::pair<std::string, std::string>> inputs;  // key, input
-  StatusOr<nlohmann::json> plan = io::ReadJson((dir / "batch-plan.json").string());
-  if (!plan.ok() || !plan->is_object() || !plan->contains("inputs") ||
-      !(*plan)["inputs"].is_array()) {
-    return inputs;
-  }
-  for (const nlohmann::json& p : (*plan)["inputs"]) {
-    if (!p.is_object() || !p.contains("input") || !p["input"].is_string()) continue;
-    const std::string input = p["input"].get<std::string>();
-    const std::string key = p.contains("key") && p["key"].is_string() && !p["key"].empty()
-                                ? p["key"].get<std::string>()
-                                : input;
-    inputs.emplace_back(key, input);
-  }
-  return inputs;
+std::vector<BatchItem> PlannedInputs(const fs::path& dir) {
+  StatusOr<BatchPlan> plan = ReadPlan(dir.string());
+  return plan.ok() ? plan->items : std::vector<BatchItem>{};
 }
 
 // journal.jsonl, journal.shard-I-of-N.jsonl: journal*.jsonl.
@@ -393,7 +381,7 @@ StatusOr<Batch> ReadBatch(const fs::path& dir) {
     return FailedPrecondition("cannot list " + io::internal::QuotePath(dir.string()) + ": " +
                               ec.message());
   }
-  const std::vector<std::pair<std::string, std::string>> plan = ReadPlan(dir);
+  const std::vector<BatchItem> plan = PlannedInputs(dir);
   if (journals.empty() && plan.empty()) {
     return InvalidArgument(io::internal::QuotePath(dir.string()) +
                            " holds no journal.jsonl: it is not the output directory of a "
@@ -405,28 +393,14 @@ StatusOr<Batch> ReadBatch(const fs::path& dir) {
   std::map<std::string, Entry> by_key;
   for (const auto& [time, path] : journals) {
     batch.journals.push_back(path);
-    StatusOr<std::string> text = io::ReadFile(path.string());
-    if (!text.ok()) return text.status();
-    size_t begin = 0;
-    while (begin < text->size()) {
-      size_t end = text->find('\n', begin);
-      const bool last = end == std::string::npos;
-      if (last) end = text->size();
-      const std::string line = text->substr(begin, end - begin);
-      begin = end + 1;
-      if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-      const nlohmann::json j = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
-      if (j.is_discarded() || !j.is_object() || !j.contains("input") || !j["input"].is_string() ||
-          !j.contains("status") || !j["status"].is_string()) {
-        // A torn last line is what a crash mid-append leaves, and its job
-        // reruns; it is not worth a mention.
-        if (!last) ++batch.unreadable_lines;
-        continue;
-      }
+    StatusOr<Journal> journal = Journal::Open(path.string());
+    if (!journal.ok()) return journal.status();
+    batch.unreadable_lines += journal->unreadable_lines();
+    for (const auto& [key, j] : journal->entries()) {
       Entry e;
       e.input = j["input"].get<std::string>();
-      e.key = j.contains("key") && j["key"].is_string() ? j["key"].get<std::string>() : e.input;
-      e.ok = j["status"] == "ok";
+      e.key = key;
+      e.ok = EntryOk(j);
       if (j.contains("message") && j["message"].is_string())
         e.message = j["message"].get<std::string>();
       if (j.contains("seconds") && j["seconds"].is_number()) e.seconds = j["seconds"].get<double>();
@@ -436,12 +410,11 @@ StatusOr<Batch> ReadBatch(const fs::path& dir) {
         if (o.size() > 0 && o[0].is_string()) e.output_as_given = o[0].get<std::string>();
         if (o.size() > 1 && o[1].is_string()) e.report_as_given = o[1].get<std::string>();
       }
-      const std::string key = e.key;
       by_key[key] = std::move(e);
     }
   }
-  for (const auto& [key, input] : plan) {
-    if (!by_key.count(key)) batch.not_run.push_back(input);
+  for (const BatchItem& item : plan) {
+    if (!by_key.count(item.key)) batch.not_run.push_back(item.input);
   }
   for (auto& [key, e] : by_key) batch.entries.push_back(std::move(e));
   std::stable_sort(batch.entries.begin(), batch.entries.end(),
