@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cctype>
 #include <climits>
@@ -316,6 +317,18 @@ bool SameFile(const std::string& a, const std::string& b) {
   const auto cb = std::filesystem::weakly_canonical(std::filesystem::absolute(b, eb), eb);
   if (ea || eb) return a == b;
   return ca == cb;
+}
+
+bool IsTemporaryOf(const std::string& name, const std::string& base) {
+  const std::string prefix = base + ".tmp.";
+  if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) return false;
+  const std::string rest = name.substr(prefix.size());
+  const size_t dot = rest.find('.');
+  if (dot == std::string::npos || dot == 0 || dot + 1 == rest.size()) return false;
+  auto digits = [](const std::string& t) {
+    return std::all_of(t.begin(), t.end(), [](unsigned char c) { return std::isdigit(c); });
+  };
+  return digits(rest.substr(0, dot)) && digits(rest.substr(dot + 1));
 }
 
 StatusOr<std::string> ReadFile(const std::string& path) {

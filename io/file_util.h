@@ -67,6 +67,11 @@ StatusOr<OutputTarget> CheckOutputPath(const std::string& path);
 Status WriteFileAtomically(const std::string& path,
                            const std::string& contents);
 
+// Whether `name` (a file name, no directory) is a temporary that
+// WriteFileAtomically makes for the file named `base`: base.tmp.PID.N. What
+// a killed writer leaves; a resumed batch removes its own.
+bool IsTemporaryOf(const std::string& name, const std::string& base);
+
 // Whether `a` and `b` name the same file: the same device and inode when
 // both exist (hard links, symbolic links, "./x" and "x" included), else the
 // same absolute path with "." and ".." resolved. "-" and /dev/stdout are

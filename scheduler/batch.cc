@@ -400,20 +400,6 @@ class JournalLock {
   int fd_ = -1;
 };
 
-// Whether `name` is `base` + ".tmp.PID.N", the temporary name
-// io::WriteFileAtomically uses.
-bool IsTemporaryOf(const std::string& name, const std::string& base) {
-  const std::string prefix = base + ".tmp.";
-  if (name.size() <= prefix.size() || name.compare(0, prefix.size(), prefix) != 0) return false;
-  const std::string rest = name.substr(prefix.size());
-  const size_t dot = rest.find('.');
-  if (dot == std::string::npos || dot == 0 || dot + 1 == rest.size()) return false;
-  auto digits = [](const std::string& t) {
-    return std::all_of(t.begin(), t.end(), [](unsigned char c) { return std::isdigit(c); });
-  };
-  return digits(rest.substr(0, dot)) && digits(rest.substr(dot + 1));
-}
-
 // Removes the temporaries a killed run of this shard left beside its
 // outputs. Only this shard's own outputs: other shards of an array job may
 // be writing theirs into the same directory right now.
@@ -433,7 +419,7 @@ int RemoveStaleTemporaries(const std::vector<BatchItem>& items, const std::strin
       const size_t tmp = name.rfind(".tmp.");
       if (tmp == std::string::npos) continue;
       const std::string base = name.substr(0, tmp);
-      if (names.count(base) && IsTemporaryOf(name, base)) {
+      if (names.count(base) && io::IsTemporaryOf(name, base)) {
         std::error_code rm;
         if (fs::remove(it->path(), rm)) ++removed;
       }
@@ -481,8 +467,15 @@ StatusOr<BatchSummary> RunBatch(const BatchOptions& options, const BatchJob& job
                                 const std::function<void(const BatchEvent&)>& on_event) {
   StatusOr<std::vector<BatchItem>> all = PlanAllShards(options);
   if (!all.ok()) return all.status();
+  return RunBatch(options, *all, job, on_event);
+}
+
+StatusOr<BatchSummary> RunBatch(const BatchOptions& options,
+                                const std::vector<BatchItem>& all_shards, const BatchJob& job,
+                                const std::function<void(const BatchEvent&)>& on_event) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
   std::vector<BatchItem> plan;
-  for (const BatchItem& item : *all) {
+  for (const BatchItem& item : all_shards) {
     if (item.shard == options.shard_index) plan.push_back(item);
   }
   std::error_code ec;
@@ -498,11 +491,11 @@ StatusOr<BatchSummary> RunBatch(const BatchOptions& options, const BatchJob& job
   PARSIMONY_RETURN_IF_ERROR(lock.Acquire(journal_path));
   StatusOr<Journal> journal = Journal::Open(journal_path);
   if (!journal.ok()) return journal.status();
-  PARSIMONY_RETURN_IF_ERROR(WritePlan(options, *all));
+  PARSIMONY_RETURN_IF_ERROR(WritePlan(options, all_shards));
 
   BatchSummary summary;
   summary.planned = static_cast<int>(plan.size());
-  summary.total_inputs = static_cast<int>(all->size());
+  summary.total_inputs = static_cast<int>(all_shards.size());
   summary.journal_path = journal->path();
   summary.stale_temporaries = RemoveStaleTemporaries(plan, options.output_extension);
   std::vector<const BatchItem*> todo;

@@ -162,6 +162,11 @@ struct BatchEvent {
 using BatchJob = std::function<Status(const BatchItem&, int threads, nlohmann::json*)>;
 StatusOr<BatchSummary> RunBatch(const BatchOptions& options, const BatchJob& job,
                                 const std::function<void(const BatchEvent&)>& on_event = {});
+// The same on the plan PlanAllShards(options) gave, for callers that looked
+// at it first (a directory walk of an archive is not free).
+StatusOr<BatchSummary> RunBatch(const BatchOptions& options,
+                                const std::vector<BatchItem>& all_shards, const BatchJob& job,
+                                const std::function<void(const BatchEvent&)>& on_event = {});
 
 // The plan every shard writes when it starts (DIR/batch-plan.json): all
 // inputs of all shards, for telling missing inputs from done ones.

@@ -556,7 +556,7 @@ int RunBatchCommand(const std::vector<std::string>& args) {
                   eta >= 0 ? ", ETA " : "", eta >= 0 ? FormatDuration(eta).c_str() : "");
     progress.Update(line);
   };
-  StatusOr<BatchSummary> summary = RunBatch(batch, job, on_event);
+  StatusOr<BatchSummary> summary = RunBatch(batch, *all, job, on_event);
   progress.Finish();
   if (!summary.ok()) {
     PrintError(summary.status().message());
