@@ -67,11 +67,14 @@ struct CommonOptions {
   }
 };
 
-uint64_t ImageIdOf(const std::string& name) {
-  uint64_t h = 0xcbf29ce484222325ULL;  // FNV-1a, then mixed
-  for (unsigned char c : name) h = (h ^ c) * 0x100000001b3ULL;
+// A well-mixed 64-bit hash of `text` (FNV-1a, then SplitMix64).
+uint64_t HashOf(const std::string& text) {
+  uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ULL;
   return SplitMix64(h);
 }
+
+uint64_t ImageIdOf(const std::string& name) { return HashOf(name); }
 
 // One line whatever the message holds.
 void PrintError(const std::string& message) {
@@ -384,11 +387,9 @@ std::string Fingerprint(const std::string& command, const nlohmann::json& values
   for (const auto& [name, value] : values.items()) {
     if (!RunOnlyOptions().count(name)) kept[name] = value;
   }
-  const std::string text = command + " " + io::JsonLine(kept);
-  uint64_t h = 0xcbf29ce484222325ULL;
-  for (unsigned char c : text) h = (h ^ c) * 0x100000001b3ULL;
   char buf[17];
-  std::snprintf(buf, sizeof(buf), "%016llx", static_cast<unsigned long long>(SplitMix64(h)));
+  std::snprintf(buf, sizeof(buf), "%016llx",
+                static_cast<unsigned long long>(HashOf(command + " " + io::JsonLine(kept))));
   return buf;
 }
 

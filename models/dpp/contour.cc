@@ -138,6 +138,13 @@ std::vector<float> NearestSquaredDistance(const cv::Mat& blurred, std::vector<fl
 
 namespace {
 
+// A scribble pixel (BGR) within `t` per channel of pure blue (the object)
+// or pure red (the background).
+bool IsObjectStroke(const cv::Vec3b& s, int t) { return s[0] >= 255 - t && s[1] <= t && s[2] <= t; }
+bool IsBackgroundStroke(const cv::Vec3b& s, int t) {
+  return s[2] >= 255 - t && s[1] <= t && s[0] <= t;
+}
+
 // Per pixel of `samples` (one row per pixel, `dim` float columns), the log
 // density of a Gaussian mixture fitted to `colors` (interleaved, `dim` per
 // pixel). EM's k-means start draws from OpenCV's thread-local generator: it
@@ -229,7 +236,7 @@ void KeepReachedFromObjectStrokes(const cv::Mat& scribbles, const ScribbleOption
     const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
     const int* l = labels.ptr<int>(y);
     for (int x = 0; x < scribbles.cols; ++x) {
-      if (s[x][0] >= 255 - t && s[x][1] <= t && s[x][2] <= t) reached[l[x]] = 1;
+      if (IsObjectStroke(s[x], t)) reached[l[x]] = 1;
     }
   }
   for (int y = 0; y < h.rows; ++y) {
@@ -272,10 +279,9 @@ StatusOr<cv::Mat> ForegroundProbability(const cv::Mat& image, const cv::Mat& scr
     const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
     const float* c = blurred.ptr<float>(y);
     for (int x = 0; x < image.cols; ++x) {
-      const int b = s[x][0], g = s[x][1], r = s[x][2];
       std::vector<float>* to = nullptr;
-      if (b >= 255 - t && g <= t && r <= t) to = &fg;  // blue: the object
-      if (r >= 255 - t && g <= t && b <= t) to = &bg;  // red: the background
+      if (IsObjectStroke(s[x], t)) to = &fg;
+      if (IsBackgroundStroke(s[x], t)) to = &bg;
       if (to) to->insert(to->end(), c + x * dim, c + (x + 1) * dim);
     }
   }
@@ -483,7 +489,7 @@ void RemoveUnreachedObjectFaces(const cv::Mat& scribbles, const ScribbleOptions&
   for (int y = 0; y < scribbles.rows; ++y) {
     const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
     for (int x = 0; x < scribbles.cols; ++x) {
-      if (!(s[x][0] >= 255 - t && s[x][1] <= t && s[x][2] <= t)) continue;
+      if (!IsObjectStroke(s[x], t)) continue;
       hint = dt.locate(Point(x + 0.5, y + 0.5), hint);
       if (!dt.is_infinite(hint) && process.FaceMark(hint) && reached.insert(hint).second) {
         queue.push_back(hint);
