@@ -46,13 +46,6 @@ void WriteDrawings(const TempDir& dir, const std::string& sub, int count) {
   }
 }
 
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // Every file under `dir` (relative name -> contents), without the journal,
 // the lock, the plan and the reports (which hold timings).
 std::map<std::string, std::string> Outputs(const std::string& dir) {
@@ -62,7 +55,7 @@ std::map<std::string, std::string> Outputs(const std::string& dir) {
     const std::string name = fs::relative(e.path(), dir).string();
     const std::string ext = e.path().extension().string();
     if (ext == ".json" || ext == ".jsonl" || ext == ".lock") continue;
-    files[name] = Slurp(e.path().string());
+    files[name] = ReadAll(e.path().string());
   }
   return files;
 }
@@ -254,14 +247,14 @@ TEST(BatchCliTest, OtherOptionsIntoTheSameDirectoryRunAgain) {
   WriteDrawings(dir, "in", 2);
   const std::string cmd = "batch sketch " + dir.File("in") + " -o " + dir.File("out") + " --quiet";
   ASSERT_EQ(RunParsimony(cmd).code, 0);
-  const std::string before = Slurp(dir.File("out/d1.svg"));
+  const std::string before = ReadAll(dir.File("out/d1.svg"));
   ASSERT_EQ(RunParsimony(cmd + " --seed 9").code, 0);
   // Journaled with seed 1, so not done for seed 9: run again (and the
   // journal's last entry names the new options).
   const auto lines = JournalLines(dir.File("out/journal.jsonl"));
   EXPECT_EQ(lines.size(), 4u);
   const nlohmann::json report =
-      nlohmann::json::parse(Slurp(dir.File("out/d1.json")), nullptr, false);
+      nlohmann::json::parse(ReadAll(dir.File("out/d1.json")), nullptr, false);
   EXPECT_EQ(report["options"]["seed"], 9);
   // The same options again: nothing to do.
   ASSERT_EQ(RunParsimony(cmd + " --seed 9").code, 0);
@@ -287,7 +280,7 @@ TEST(BatchCliTest, TimeLimitCutsARunAndWritesItsBestSoFar) {
   EXPECT_LT(lines[0]["seconds"].get<double>(), 4.0);
   EXPECT_GT(fs::file_size(dir.File("out/big.dpp")), 100u);
   const nlohmann::json report =
-      nlohmann::json::parse(Slurp(dir.File("out/big.json")), nullptr, false);
+      nlohmann::json::parse(ReadAll(dir.File("out/big.json")), nullptr, false);
   ASSERT_TRUE(report.contains("trace"));
   EXPECT_EQ(report["trace"]["x"], "proposals");
   EXPECT_GE(report["trace"]["points"].size(), 1u);
@@ -296,7 +289,7 @@ TEST(BatchCliTest, TimeLimitCutsARunAndWritesItsBestSoFar) {
                                      dir.File("whole") + " --bytes 1K --quiet");
   ASSERT_EQ(whole.code, 0) << whole.err;
   const nlohmann::json points = nlohmann::json::parse(
-      Slurp(dir.File("whole/big.json")), nullptr, false)["trace"]["points"];
+      ReadAll(dir.File("whole/big.json")), nullptr, false)["trace"]["points"];
   ASSERT_GE(points.size(), 10u);
   EXPECT_LE(points.size(), 101u);
   EXPECT_GT(points.back()[0].get<double>(), points.front()[0].get<double>());
@@ -315,7 +308,7 @@ TEST(BatchCliTest, ManifestRunsListedImagesWithTheirOwnOptions) {
   EXPECT_TRUE(fs::exists(dir.File("out/d1.svg")));
   EXPECT_FALSE(fs::exists(dir.File("out/d2.svg")));
   auto lambda_of = [&](const std::string& name) {
-    return nlohmann::json::parse(Slurp(dir.File("out/" + name + ".json")))["options"]["lambda"]
+    return nlohmann::json::parse(ReadAll(dir.File("out/" + name + ".json")))["options"]["lambda"]
         .get<double>();
   };
   EXPECT_DOUBLE_EQ(lambda_of("d1"), 0.9);

@@ -20,13 +20,6 @@ namespace {
 
 using io::TempDir;
 
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 int Count(const std::string& text, const std::string& what) {
   int n = 0;
   for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
@@ -49,14 +42,14 @@ TEST(ClipartCliTest, WritesLayersAndAReport) {
   const Outcome o = RunParsimony("clipart " + in + " -o " + dir.File("out.svg") + " --report " +
                                  dir.File("r.json") + " --threads 1");
   ASSERT_EQ(o.code, 0) << o.err;
-  const nlohmann::json r = nlohmann::json::parse(Read(dir.File("r.json")))["result"];
+  const nlohmann::json r = nlohmann::json::parse(ReadAll(dir.File("r.json")))["result"];
   const int layers = r["num_layers"];
   EXPECT_GE(layers, 3);
   EXPECT_GE(r["semi_transparent_layers"].get<int>(), 1);
   EXPECT_EQ(static_cast<int>(r["layers"].size()), layers);
   EXPECT_GT(r["search"]["nodes"].get<int>(), 0);
   EXPECT_TRUE(r["timings_s"].contains("search"));
-  const std::string svg = Read(dir.File("out.svg"));
+  const std::string svg = ReadAll(dir.File("out.svg"));
   EXPECT_EQ(Count(svg, "<path"), layers);
   EXPECT_EQ(Count(svg, "<linearGradient"), layers);
   EXPECT_NE(o.out.find("semi-transparent"), std::string::npos) << o.out;
@@ -70,7 +63,7 @@ TEST(ClipartCliTest, SameFileForAnyThreadCount) {
                                    " --quiet --threads " + t);
     ASSERT_EQ(o.code, 0) << o.err;
   }
-  EXPECT_EQ(Read(dir.File("t1.svg")), Read(dir.File("t2.svg")));
+  EXPECT_EQ(ReadAll(dir.File("t1.svg")), ReadAll(dir.File("t2.svg")));
 }
 
 TEST(ClipartCliTest, RendersTheSameInRsvgAndChromium) {
@@ -96,9 +89,9 @@ TEST(ClipartCliTest, FullyTransparentImageGivesOneWhiteLayer) {
   const Outcome o = RunParsimony("clipart " + dir.File("clear.png") + " -o " + dir.File("c.svg") +
                                  " --report " + dir.File("r.json") + " --quiet");
   ASSERT_EQ(o.code, 0) << o.err;
-  const nlohmann::json r = nlohmann::json::parse(Read(dir.File("r.json")))["result"];
+  const nlohmann::json r = nlohmann::json::parse(ReadAll(dir.File("r.json")))["result"];
   EXPECT_EQ(r["num_layers"], 1);
-  EXPECT_NE(Read(dir.File("c.svg")).find("#ffffff"), std::string::npos);
+  EXPECT_NE(ReadAll(dir.File("c.svg")).find("#ffffff"), std::string::npos);
 }
 
 TEST(ClipartCliTest, BadInputsAreOneLineErrors) {
@@ -134,8 +127,8 @@ TEST(ClipartCliTest, BatchRunsClipartOnADirectory) {
   const Outcome o = RunParsimony("batch clipart " + dir.File("in") + " -o " + dir.File("out") +
                                  " --quiet");
   ASSERT_EQ(o.code, 0) << o.err;
-  EXPECT_NE(Read(dir.File("out/a.svg")).find("<linearGradient"), std::string::npos);
-  EXPECT_NE(Read(dir.File("out/b.svg")).find("<linearGradient"), std::string::npos);
+  EXPECT_NE(ReadAll(dir.File("out/a.svg")).find("<linearGradient"), std::string::npos);
+  EXPECT_NE(ReadAll(dir.File("out/b.svg")).find("<linearGradient"), std::string::npos);
 }
 
 }  // namespace

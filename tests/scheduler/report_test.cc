@@ -31,13 +31,6 @@ namespace {
 namespace fs = std::filesystem;
 using io::TempDir;
 
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void WriteText(const std::string& path, const std::string& text) {
   fs::create_directories(fs::path(path).parent_path());
   std::ofstream(path, std::ios::binary) << text;
@@ -62,8 +55,8 @@ Browsed Browse(const std::string& page) {
                           " 2>" + Quoted(err);
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   Browsed b;
-  b.dom = Read(dom);
-  std::istringstream lines(Read(err));
+  b.dom = ReadAll(dom);
+  std::istringstream lines(ReadAll(err));
   for (std::string line; std::getline(lines, line);) {
     if (line.find(":CONSOLE") != std::string::npos || line.find("Uncaught") != std::string::npos) {
       b.console.push_back(line);
@@ -171,7 +164,7 @@ TEST_F(RealBatchTest, SketchPageShowsEveryPictureWithoutConsoleErrors) {
 }
 
 TEST_F(RealBatchTest, FailureComesFirstWithItsMessage) {
-  const std::string html = Read(root_->File("sketch/index.html"));
+  const std::string html = ReadAll(root_->File("sketch/index.html"));
   const size_t failure = html.find("class=\"card failed\"");
   const size_t first_ok = html.find("class=\"card ok\"");
   ASSERT_NE(failure, std::string::npos);
@@ -181,7 +174,7 @@ TEST_F(RealBatchTest, FailureComesFirstWithItsMessage) {
   EXPECT_LT(message, first_ok);
   // The loader's own words, as the journal recorded them.
   const nlohmann::json failed = [&] {
-    std::istringstream lines(Read(root_->File("sketch/journal.jsonl")));
+    std::istringstream lines(ReadAll(root_->File("sketch/journal.jsonl")));
     for (std::string line; std::getline(lines, line);) {
       const nlohmann::json j = nlohmann::json::parse(line);
       if (j["status"] == "failed") return j;
@@ -199,7 +192,7 @@ TEST_F(RealBatchTest, FailureComesFirstWithItsMessage) {
 
 TEST_F(RealBatchTest, EveryResultHasAnEnergyPlot) {
   for (const std::string page : {"sketch/index.html", "dpp.html"}) {
-    const std::string html = Read(root_->File(page));
+    const std::string html = ReadAll(root_->File(page));
     const std::vector<int> lengths = PolylineLengths(html);
     // One plot per result, now that reports carry a trace.
     EXPECT_EQ(static_cast<int>(lengths.size()), Count(html, "class=\"card ok\"")) << page;
@@ -222,7 +215,7 @@ TEST_F(RealBatchTest, DppPointsAreDecodedIntoThePage) {
   EXPECT_EQ(b.images_total, 4);
   EXPECT_EQ(b.images_loaded, b.images_total);
   EXPECT_TRUE(b.console.empty()) << b.console.front();
-  const std::string html = Read(root_->File("dpp.html"));
+  const std::string html = ReadAll(root_->File("dpp.html"));
   EXPECT_EQ(Count(html, "decoded, 64&times;64 from "), 2);
   EXPECT_NE(html.find("<th>bytes</th>"), std::string::npos);
   // Self-contained: no picture, style or script from anywhere else.
@@ -239,7 +232,7 @@ TEST_F(RealBatchTest, RelativeInputsAreFoundFromAnotherDirectory) {
   fs::current_path(cwd);
   ASSERT_EQ(o.code, 0) << o.err;
   ASSERT_EQ(Report({root_->File("rel")}), 0);
-  const std::string html = Read(root_->File("rel/index.html"));
+  const std::string html = ReadAll(root_->File("rel/index.html"));
   EXPECT_EQ(html.find("not found"), std::string::npos);
   EXPECT_EQ(Count(html, "<img src=\"data:"), 2);
 }
@@ -320,7 +313,7 @@ TEST_F(HandWrittenBatchTest, ShardsSupersededAndTornLinesEscapingAndMissingTrace
   }
   WriteText(Dir() + "/batch-plan.json", plan.dump());
   ASSERT_EQ(Report({Dir()}), 0);
-  const std::string html = Read(Dir() + "/index.html");
+  const std::string html = ReadAll(Dir() + "/index.html");
   EXPECT_NE(html.find("<td id=\"done\">2</td>"), std::string::npos);
   EXPECT_NE(html.find("<td id=\"failed\">1</td>"), std::string::npos);
   EXPECT_NE(html.find("<th>journals</th><td>2</td>"), std::string::npos);
@@ -367,14 +360,14 @@ TEST_F(HandWrittenBatchTest, LargeSvgOutputsAreLinkedRelativeToThePage) {
   // The page elsewhere: the link goes up and back into the batch.
   fs::create_directories(dir_.File("pages"));
   ASSERT_EQ(Report({Dir(), "-o", dir_.File("pages/report.html")}), 0);
-  EXPECT_NE(Read(dir_.File("pages/report.html")).find("src=\"data:image/svg+xml;base64,"),
+  EXPECT_NE(ReadAll(dir_.File("pages/report.html")).find("src=\"data:image/svg+xml;base64,"),
             std::string::npos);
   BatchReportOptions options;
   options.batch_dir = Dir();
   options.output = dir_.File("pages/linked.html");
   options.max_embedded_svg_bytes = 0;
   ASSERT_TRUE(WriteBatchReport(options).ok());
-  EXPECT_NE(Read(options.output).find("src=\"../batch/a.svg\""), std::string::npos);
+  EXPECT_NE(ReadAll(options.output).find("src=\"../batch/a.svg\""), std::string::npos);
   const Browsed page = Browse(options.output);
   EXPECT_EQ(page.images_loaded, 2);
   EXPECT_EQ(page.images_total, 2);
@@ -414,7 +407,7 @@ TEST(ReportCommandTest, UsageErrorsAndMissingDirectories) {
   EXPECT_EQ(run({dir.File("b"), "--image-px", "2"}, &err), 2);
   EXPECT_NE(err.find("--image-px 2"), std::string::npos) << err;
   EXPECT_EQ(run({dir.File("b")}, &err), 0);  // an empty batch is a page too
-  EXPECT_NE(Read(dir.File("b/index.html")).find("No input has succeeded yet"), std::string::npos);
+  EXPECT_NE(ReadAll(dir.File("b/index.html")).find("No input has succeeded yet"), std::string::npos);
   ::testing::internal::CaptureStdout();
   EXPECT_EQ(RunReportCommand({"--help"}), 0);
   EXPECT_NE(::testing::internal::GetCapturedStdout().find("-o"), std::string::npos);

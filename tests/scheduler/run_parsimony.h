@@ -48,6 +48,14 @@ inline Outcome RunParsimony(const std::string& args, const std::string& env = ""
   return o;
 }
 
+// The bytes of the file at `path`; empty when it cannot be read.
+inline std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
 // Number of lines (newlines) in `s`.
 inline int Lines(const std::string& s) {
   int n = 0;
