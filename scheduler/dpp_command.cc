@@ -261,7 +261,9 @@ class DppCompressCommand final : public Command {
         {"bits_per_pixel", 8.0 * bytes.size() / (double(image.cols) * image.rows)},
         {"tiles", tiles},
         {"runs", runs + 1}};
-    AddQuality(image, out, &result);
+    // No SSIM here: io::Ssim holds about a dozen double-precision copies of
+    // a channel, over a gigabyte for a 12 MP image, and tiles exist so that
+    // such images fit in memory.
     if (budget > 0) result["budget_bytes"] = budget;
     return result;
   }
