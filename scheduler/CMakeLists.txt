@@ -22,6 +22,7 @@ add_library(parsimony_cli STATIC
   dpp_lines_command.cc
   dpp_sketch_command.cc
   dpp_tiled.cc
+  dpp_lines_tiled.cc
   report_command.cc
   sketch_command.cc
 )

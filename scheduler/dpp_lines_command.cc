@@ -7,6 +7,7 @@
 #include "io/image.h"
 #include "io/svg.h"
 #include "models/dpp/lines.h"
+#include "scheduler/dpp_lines_tiled.h"
 #include "scheduler/parallel.h"
 
 namespace parsimony::scheduler {
@@ -17,19 +18,28 @@ namespace dpp = models::dpp;
 class DppLinesCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
-    flags.AddDouble("alpha", &options_.model.alpha,
+    flags.AddDouble("alpha", &options_.run.model.alpha,
                     "prior against fidelity: higher gives fewer, longer lines", Bounds::Open(0, 1),
                     "LineNetworkOptions.alpha");
-    flags.AddDouble("beta", &options_.model.beta,
+    flags.AddDouble("beta", &options_.run.model.beta,
                     "weight of the connectivity term (free ends, sharp turns)",
                     Bounds::Closed(0, 1000), "LineNetworkOptions.beta");
-    flags.AddDouble("band", &options_.model.band_px,
+    flags.AddDouble("band", &options_.run.model.band_px,
                     "the widest line half-width in px looked for", Bounds::Closed(0.5, 256),
                     "LineNetworkOptions.band_px");
-    flags.AddInt("proposals", &options_.anneal.proposals, "proposals of the annealing",
+    flags.AddDouble("min-edge-px", &options_.run.model.length_b_px,
+                    "edges shorter than about half this length in px pay the short-edge prior: "
+                    "lower follows tighter curves and keeps shorter branches, higher ignores "
+                    "texture and noise",
+                    Bounds::OpenClosed(0, 10000), "LineNetworkOptions.length_b_px");
+    flags.AddInt("proposals", &options_.run.anneal.proposals, "proposals of the annealing",
                  Bounds::Closed(1000, 1e10), "AnnealOptions.proposals");
-    flags.AddInt("chains", &options_.anneal.num_chains, "parallel tempering replicas",
+    flags.AddInt("chains", &options_.run.anneal.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "AnnealOptions.num_chains");
+    flags.AddInt("tile", &options_.tiles.tile_px,
+                 "images wider or taller than this (px) run in tiles of about this side, "
+                 "concurrently, their lines joined across tile borders; --proposals is per tile",
+                 Bounds::Closed(64, 65535), "TileOptions.tile_px");
     flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px",
                     Bounds::OpenClosed(0, 1000));
   }
@@ -37,20 +47,22 @@ class DppLinesCommand final : public Command {
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
     StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
-    dpp::LineRunOptions o = options_;
-    o.anneal.seed = ctx.seed;
-    o.anneal.image_id = ctx.image_id;
+    TiledLineOptions o = options_;
+    o.run.anneal.seed = ctx.seed;
+    o.run.anneal.image_id = ctx.image_id;
+    JobMonitor* monitor = ctx.monitor;
+    o.should_stop = [monitor] { return monitor->Expired(); };
     OpenMpExecutor executor(ctx.num_threads);
     RunSummary summary;
     TemperingCallback callback = ctx.monitor->Callback("dpp lines: " + ctx.input);
-    StatusOr<dpp::LineNetwork> network =
-        dpp::ExtractLineNetwork(image->pixels, o, executor, callback, &summary);
-    if (!network.ok()) return network.status();
+    StatusOr<TiledLineNetwork> tiled =
+        ExtractLinesTiled(image->pixels, o, executor, callback, &summary);
+    if (!tiled.ok()) return tiled.status();
+    const dpp::LineNetwork* network = &tiled->network;
     if (network->lines.empty()) {
       std::fprintf(stderr,
                    "parsimony: warning: %s: no line found; try a lower --alpha, more --proposals, "
-                   "or the image downscaled (lines shorter than ~2.5 %% of the diagonal are "
-                   "ignored)\n",
+                   "or a lower --min-edge-px (lines shorter than about half of it are ignored)\n",
                    ctx.input.c_str());
     }
     double length = 0;
@@ -82,12 +94,14 @@ class DppLinesCommand final : public Command {
         {"active_edges", network->num_active_edges},
         {"points", network->num_points},
         {"length_px", length},
-        {"alpha", o.model.alpha},
+        {"alpha", o.run.model.alpha},
+        {"tiles", tiled->num_tiles},
+        {"joins", tiled->num_joins},
         {"run", RunReport(summary)}};
   }
 
  private:
-  dpp::LineRunOptions options_;
+  TiledLineOptions options_;
   double stroke_width_ = 1.5;
 };
 

@@ -4,18 +4,11 @@
 #include <cmath>
 #include <vector>
 
-#include "engine/rng.h"
 
 namespace parsimony::scheduler {
 namespace {
 
 namespace dpp = models::dpp;
-
-// A stream key per tile and pass, from the image's: tiles are keyed by
-// index, never by the thread that runs them.
-uint64_t TileImageId(uint64_t image_id, int pass, int index) {
-  return SplitMix64(image_id ^ SplitMix64((uint64_t(pass) << 32) | uint32_t(index)));
-}
 
 dpp::CompressedImage Crop(const dpp::CompressedImage& global, const cv::Rect& rect) {
   dpp::CompressedImage out;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <string>
 
+#include "engine/rng.h"
+
 namespace parsimony::scheduler {
 
 Status TileOptions::Check() const {
@@ -50,6 +52,10 @@ std::vector<Tile> SplitIntoTiles(int width, int height, const TileOptions& optio
     }
   }
   return tiles;
+}
+
+uint64_t TileImageId(uint64_t image_id, int pass, int index) {
+  return SplitMix64(image_id ^ SplitMix64((uint64_t(pass) << 32) | uint32_t(index)));
 }
 
 }  // namespace parsimony::scheduler

@@ -6,6 +6,7 @@
 #ifndef PARSIMONY_SCHEDULER_TILES_H_
 #define PARSIMONY_SCHEDULER_TILES_H_
 
+#include <cstdint>
 #include <functional>
 #include <vector>
 
@@ -38,6 +39,10 @@ struct Tile {
 // The tiles of a width x height image: ceil(width / tile_px) columns and
 // ceil(height / tile_px) rows of cores as equal as integers allow.
 std::vector<Tile> SplitIntoTiles(int width, int height, const TileOptions& options);
+
+// A random stream key per tile and pass, from the image's: tiles are keyed
+// by index, never by the thread that runs them.
+uint64_t TileImageId(uint64_t image_id, int pass, int index);
 
 // Calls job(tile) for every tile on `executor` (concurrently when it has
 // threads) and returns the results in tile order. The first failing tile's

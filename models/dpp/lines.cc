@@ -26,8 +26,8 @@ Status LineNetworkOptions::Check() const {
     err << "LineNetworkOptions.beta = " << beta << " must be >= 0";
   } else if (!(length_a > 0) || !(angle_a > 0)) {
     err << "LineNetworkOptions: the sigmoid steepnesses length_a and angle_a must be > 0";
-  } else if (!(length_b_fraction > 0 && length_b_fraction < 1)) {
-    err << "LineNetworkOptions.length_b_fraction = " << length_b_fraction << " must be in (0, 1)";
+  } else if (!(length_b_px > 0)) {
+    err << "LineNetworkOptions.length_b_px = " << length_b_px << " must be > 0";
   } else if (!(angle_b > 0 && angle_b <= 1)) {
     err << "LineNetworkOptions.angle_b = " << angle_b << " must be in (0, 1]";
   } else if (!(smoothing_px >= 0) || !(band_px >= 0.5)) {
@@ -76,7 +76,6 @@ float Bilinear(const cv::Mat& m, double x, double y) {
 
 LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
     : options_(options) {
-  length_b_px_ = options.length_b_fraction * std::hypot(image.cols, image.rows);
   cv::Mat gray = Gray32(image);
   if (options.smoothing_px > 0) cv::GaussianBlur(gray, gray, cv::Size(), options.smoothing_px);
   cv::Mat gx, gy;
@@ -202,7 +201,7 @@ void LineEnergy::ExtendFreeEnds(std::vector<Polyline>* lines) const {
     // March in 1 px steps while the line goes on (the summand of eq. 6.9
     // below γ: the gradient still runs along), at most b.
     Vec2 p = *end;
-    for (int k = 0; k < static_cast<int>(length_b_px_); ++k) {
+    for (int k = 0; k < static_cast<int>(options_.length_b_px); ++k) {
       const Vec2 q = p + u;
       if (q.x() <= 0 || q.y() <= 0 || q.x() >= width || q.y() >= height) break;
       if (Support(q, u) >= 0) break;
@@ -221,7 +220,7 @@ void LineEnergy::ExtendFreeEnds(std::vector<Polyline>* lines) const {
 }
 
 double LineEnergy::LengthPenalty(const Vec2& a, const Vec2& b) const {
-  return Sigmoid((b - a).norm(), options_.length_a, length_b_px_);
+  return Sigmoid((b - a).norm(), options_.length_a, options_.length_b_px);
 }
 
 double LineEnergy::ConnectivityPenalty(const VertexView& v) const {

@@ -53,10 +53,16 @@ struct LineNetworkOptions {
   double gamma = 0.5;
   // β of eq. 6.10 (>= 0): weight of the connectivity term.
   double beta = 1;
-  // Length sigmoid: steepness a (> 0) and b as a fraction of the image
-  // diagonal, in (0, 1).
+  // Length sigmoid: steepness a (> 0) and b in pixels (> 0): edges shorter
+  // than about b/2 pay α each. In pixels, not as a fraction of the image:
+  // what it guards against (points denser than the evidence can place) is a
+  // matter of pixels, and a chord of length c strays c²/8r from a curve of
+  // radius r (1 px for c = 13 px at r = 20 px). 5 % of the diagonal, 54 px
+  // at 768², made curves and short branches never worth their edges (recall
+  // 0.12-0.59 on thin curved drawings; 265 px on a 12.5 MP scan). Measured
+  // in docs/dpp.md.
   double length_a = 5;
-  double length_b_fraction = 0.05;
+  double length_b_px = 12;
   // Angle sigmoid: steepness a (> 0) and b (the cosine of π/12), in (0, 1].
   double angle_a = 5;
   double angle_b = 0.9659258262890683;
@@ -112,7 +118,6 @@ class LineEnergy : public LocalEnergy {
  private:
   static constexpr int kOrientations = 12;
   LineNetworkOptions options_;
-  double length_b_px_ = 0;
   // The summand map of the edge direction nearest `direction`.
   static int Orientation(const Vec2& direction);
 

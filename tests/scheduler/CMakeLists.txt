@@ -38,6 +38,9 @@ add_dependencies(rate_control_test parsimony)
 parsimony_add_test(NAME tiles_test SOURCE tiles_test.cc LABEL quality TIMEOUT 600
                    LIBS parsimony::scheduler)
 add_dependencies(tiles_test parsimony)
+# Tiled dpp lines: clipping, joins across borders, tiled against untiled.
+parsimony_add_test(NAME lines_tiles_test SOURCE lines_tiles_test.cc LABEL quality TIMEOUT 600
+                   LIBS parsimony_cli)
 # batch as on an archive: -j, SIGKILL and resume, the lock, time limits,
 # manifests, JSON progress; the real binary on generated drawings.
 parsimony_add_test(NAME batch_cli_test SOURCE batch_cli_test.cc LABEL integration TIMEOUT 600

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/support/drawings.h"
 #include "tests/support/networks.h"
 
 namespace parsimony::models::dpp {
@@ -57,18 +58,26 @@ class VesselTreeTest : public ::testing::TestWithParam<uint64_t> {};
 TEST_P(VesselTreeTest, PrecisionAndFMeasureAtTwoPixels) {
   parsimony::testing::VesselTreeOptions v;  // 565 x 584, the DRIVE size
   v.seed = GetParam();
-  // Four levels (16 tips): the last branches are 40-70 px, above the
-  // model's minimal edge length (b = 5 % of the diagonal, 40 px). A fifth
-  // level adds 30 px tips the prior is built to ignore (F 0.67-0.78 there,
-  // docs/dpp.md).
-  v.depth = 4;
+  v.depth = 4;  // 16 tips, branches of 40-70 px
   const auto truth = parsimony::testing::GenerateVesselTree(v);
   const Outcome r = Extract(truth, LineRunOptions());
-  EXPECT_GE(r.score.precision, 0.75);
-  EXPECT_GE(r.score.f_measure, 0.75);
+  EXPECT_GE(r.score.precision, 0.9);
+  EXPECT_GE(r.score.f_measure, 0.9);
   // An editable network: polylines between junctions and ends, not one per
   // edge (a ladder of parallel edges would give hundreds).
   EXPECT_LE(r.network.lines.size(), 80u);
+}
+
+// A fifth level of short tips (about 30 px, 1.5 px wide): what a length
+// prior tied to the image size used to drop (recall 0.51-0.65).
+TEST_P(VesselTreeTest, ShortTipsOfAFifthLevelAreFound) {
+  parsimony::testing::VesselTreeOptions v;
+  v.seed = GetParam();
+  v.depth = 5;
+  const auto truth = parsimony::testing::GenerateVesselTree(v);
+  const Outcome r = Extract(truth, LineRunOptions());
+  EXPECT_GE(r.score.recall, 0.75);
+  EXPECT_GE(r.score.precision, 0.9);
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, VesselTreeTest, ::testing::Values(1, 2, 3));
@@ -86,6 +95,40 @@ TEST_P(TileGridTest, PrecisionAndFMeasureAtTwoPixels) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Angles, TileGridTest, ::testing::Values(7.0, 31.0));
+
+// Thin curved strokes (not trees or grids): chains of cubic pieces with
+// T-junctions, 1-2 px wide, on a 768 x 768 page, seeds and widths varied.
+struct DrawingCase {
+  uint64_t seed;
+  double thickness;
+  int num_curves;
+};
+
+class ThinDrawingTest : public ::testing::TestWithParam<DrawingCase> {};
+
+TEST_P(ThinDrawingTest, CurvesAreFollowedAtTwoPixels) {
+  parsimony::testing::DrawingOptions d;
+  d.width = d.height = 768;
+  d.seed = GetParam().seed;
+  d.thickness = GetParam().thickness;
+  d.num_curves = GetParam().num_curves;
+  d.max_pieces = 3;
+  const parsimony::testing::Drawing drawing = parsimony::testing::GenerateDrawing(d);
+  parsimony::testing::LineNetwork truth;
+  truth.image = drawing.image;
+  for (const Bezier& c : drawing.curves) {
+    Polyline l;
+    l.points = c.Sample(std::max(8, static_cast<int>(c.Length())));
+    truth.centerlines.push_back(l);
+  }
+  const Outcome r = Extract(truth, LineRunOptions());
+  EXPECT_GE(r.score.precision, 0.9);
+  EXPECT_GE(r.score.f_measure, 0.8);
+}
+
+INSTANTIATE_TEST_SUITE_P(SeedsAndWidths, ThinDrawingTest,
+                         ::testing::Values(DrawingCase{11, 1.0, 10}, DrawingCase{12, 2.0, 14},
+                                           DrawingCase{13, 1.5, 8}));
 
 TEST(LineNetworkTest, BlankImageGivesNoLines) {
   cv::Mat blank(64, 80, CV_8UC1, cv::Scalar(200));

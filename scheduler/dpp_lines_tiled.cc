@@ -1,0 +1,262 @@
+#include "scheduler/dpp_lines_tiled.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <tuple>
+
+namespace parsimony::scheduler {
+
+namespace dpp = models::dpp;
+
+Status TiledLineOptions::Check() const {
+  PARSIMONY_RETURN_IF_ERROR(run.Check());
+  PARSIMONY_RETURN_IF_ERROR(tiles.Check());
+  if (!(join_px > 0)) {
+    return InvalidArgument("TiledLineOptions.join_px = " + std::to_string(join_px) +
+                           " must be > 0");
+  }
+  return Status::Ok();
+}
+
+namespace {
+
+// Liang–Barsky: the parameters [t0, t1] of segment pq inside `r`; false
+// when it misses.
+bool ClipSegment(const Vec2& p, const Vec2& q, const cv::Rect2d& r, double* t0, double* t1) {
+  const Vec2 d = q - p;
+  *t0 = 0;
+  *t1 = 1;
+  const double num[4] = {p.x() - r.x, r.x + r.width - p.x(), p.y() - r.y, r.y + r.height - p.y()};
+  const double den[4] = {-d.x(), d.x(), -d.y(), d.y()};
+  for (int k = 0; k < 4; ++k) {
+    if (den[k] == 0) {
+      if (num[k] < 0) return false;
+      continue;
+    }
+    const double t = num[k] / den[k];  // den t <= num inside
+    if (den[k] < 0) {
+      *t0 = std::max(*t0, t);
+    } else {
+      *t1 = std::min(*t1, t);
+    }
+  }
+  return *t0 <= *t1;
+}
+
+void AppendPoint(const Vec2& p, Polyline* l) {
+  if (l->points.empty() || (l->points.back() - p).norm() > 1e-9) l->points.push_back(p);
+}
+
+}  // namespace
+
+std::vector<Polyline> ClipPolyline(const Polyline& line, const cv::Rect2d& rect) {
+  std::vector<Polyline> out;
+  const std::vector<Vec2>& pts = line.points;
+  if (pts.size() < 2) return out;
+  const size_t segments = line.closed ? pts.size() : pts.size() - 1;
+  Polyline current;
+  bool open_at_start = false;  // the first piece begins at pts[0], inside
+  for (size_t i = 0; i < segments; ++i) {
+    const Vec2& p = pts[i];
+    const Vec2& q = pts[(i + 1) % pts.size()];
+    double t0, t1;
+    if (!ClipSegment(p, q, rect, &t0, &t1)) {
+      if (current.points.size() >= 2) out.push_back(current);
+      current = Polyline();
+      continue;
+    }
+    if (t0 > 0) {  // enters here
+      if (current.points.size() >= 2) out.push_back(current);
+      current = Polyline();
+    }
+    if (i == 0 && t0 == 0) open_at_start = true;
+    AppendPoint(p + t0 * (q - p), &current);
+    AppendPoint(p + t1 * (q - p), &current);
+    if (t1 < 1) {
+      if (current.points.size() >= 2) out.push_back(current);
+      current = Polyline();
+    }
+  }
+  const bool whole = out.empty() && open_at_start && line.closed &&
+                     current.points.size() >= pts.size();
+  if (whole) {
+    Polyline closed = line;
+    out.push_back(closed);
+    return out;
+  }
+  if (current.points.size() >= 2) {
+    // A closed line that runs inside through pts[0]: its last piece and its
+    // first are one.
+    if (line.closed && open_at_start && !out.empty() &&
+        (current.points.back() - out.front().points.front()).norm() < 1e-9) {
+      current.points.pop_back();
+      current.points.insert(current.points.end(), out.front().points.begin(),
+                            out.front().points.end());
+      out.front() = current;
+    } else {
+      out.push_back(current);
+    }
+  }
+  return out;
+}
+
+std::vector<Polyline> JoinEnds(std::vector<Polyline> lines, double join_px,
+                               const std::function<bool(const Vec2&)>& joinable, int* num_joins) {
+  // End 2i is the front of line i, 2i + 1 its back.
+  auto end_point = [&](int e) -> const Vec2& {
+    const Polyline& l = lines[e / 2];
+    return e % 2 == 0 ? l.points.front() : l.points.back();
+  };
+  std::vector<int> ends;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (lines[i].closed || lines[i].points.size() < 2) continue;
+    for (int k = 0; k < 2; ++k) {
+      if (joinable(end_point(2 * static_cast<int>(i) + k))) ends.push_back(2 * i + k);
+    }
+  }
+  // Candidate pairs by distance, closest first; the end index breaks ties
+  // so that the result does not depend on the sort's implementation.
+  std::vector<std::tuple<double, int, int>> pairs;
+  std::sort(ends.begin(), ends.end(),
+            [&](int a, int b) { return end_point(a).x() < end_point(b).x(); });
+  for (size_t a = 0; a < ends.size(); ++a) {
+    for (size_t b = a + 1; b < ends.size(); ++b) {
+      const Vec2 pa = end_point(ends[a]), pb = end_point(ends[b]);
+      if (pb.x() - pa.x() > join_px) break;
+      if (ends[a] / 2 == ends[b] / 2 && lines[ends[a] / 2].points.size() < 3) continue;
+      const double d = (pa - pb).norm();
+      if (d <= join_px) {
+        pairs.emplace_back(d, std::min(ends[a], ends[b]), std::max(ends[a], ends[b]));
+      }
+    }
+  }
+  std::sort(pairs.begin(), pairs.end());
+  std::vector<int> link(2 * lines.size(), -1);
+  int joins = 0;
+  for (const auto& [d, a, b] : pairs) {
+    if (link[a] >= 0 || link[b] >= 0) continue;
+    link[a] = b;
+    link[b] = a;
+    ++joins;
+  }
+  if (num_joins) *num_joins = joins;
+
+  std::vector<Polyline> out;
+  std::vector<bool> used(lines.size(), false);
+  // Walks from end `start` of its line through the links; true when it came
+  // back to where it began (a cycle).
+  auto walk = [&](int start) {
+    Polyline chain;
+    int e = start;
+    while (true) {
+      const int i = e / 2;
+      used[i] = true;
+      const std::vector<Vec2>& p = lines[i].points;
+      if (e % 2 == 0) {
+        for (const Vec2& v : p) AppendPoint(v, &chain);
+      } else {
+        for (auto it = p.rbegin(); it != p.rend(); ++it) AppendPoint(*it, &chain);
+      }
+      const int next = link[e ^ 1];
+      if (next < 0) break;
+      if (next == start) {
+        chain.closed = true;
+        break;
+      }
+      e = next;
+    }
+    if (chain.closed && chain.points.size() > 1 &&
+        (chain.points.front() - chain.points.back()).norm() < 1e-9) {
+      chain.points.pop_back();
+    }
+    out.push_back(chain);
+  };
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (used[i]) continue;
+    if (lines[i].closed || lines[i].points.size() < 2) {
+      used[i] = true;
+      out.push_back(lines[i]);
+    } else if (link[2 * i] < 0) {
+      walk(2 * static_cast<int>(i));
+    } else if (link[2 * i + 1] < 0) {
+      walk(2 * static_cast<int>(i) + 1);
+    }
+  }
+  for (size_t i = 0; i < lines.size(); ++i) {
+    if (!used[i]) walk(2 * static_cast<int>(i));  // cycles
+  }
+  return out;
+}
+
+StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLineOptions& options,
+                                             ParallelExecutor& executor,
+                                             const TemperingCallback& callback,
+                                             RunSummary* summary) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(dpp::CheckModelImage(image, "dpp lines", 8));
+  const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, options.tiles);
+  const TemperingCallback go_on = [&](const TemperingProgress&) {
+    return !(options.should_stop && options.should_stop());
+  };
+  TiledLineNetwork out;
+  out.num_tiles = static_cast<int>(tiles.size());
+  if (tiles.size() == 1) {
+    const TemperingCallback single = [&](const TemperingProgress& p) {
+      return go_on(p) && (!callback || callback(p));
+    };
+    StatusOr<dpp::LineNetwork> n =
+        dpp::ExtractLineNetwork(image, options.run, executor, single, summary);
+    if (!n.ok()) return n.status();
+    out.network = std::move(n).value();
+    return out;
+  }
+  SerialExecutor serial;
+  StatusOr<std::vector<dpp::LineNetwork>> parts = RunTiles<dpp::LineNetwork>(
+      tiles, executor, [&](const Tile& t) -> StatusOr<dpp::LineNetwork> {
+        dpp::LineRunOptions o = options.run;
+        o.anneal.image_id = TileImageId(options.run.anneal.image_id, 0, t.index);
+        return dpp::ExtractLineNetwork(image(t.padded), o, serial, go_on);
+      });
+  if (!parts.ok()) return parts.status();
+
+  std::vector<Polyline> pieces;
+  for (const Tile& t : tiles) {
+    const dpp::LineNetwork& part = (*parts)[t.index];
+    out.network.num_points += part.num_points;
+    out.network.num_dropped_edges += part.num_dropped_edges;
+    const Vec2 offset(t.padded.x, t.padded.y);
+    for (Polyline l : part.lines) {
+      for (Vec2& p : l.points) p += offset;
+      for (Polyline& c : ClipPolyline(l, cv::Rect2d(t.core))) pieces.push_back(std::move(c));
+    }
+  }
+  // The borders between tiles (not the image's own).
+  std::vector<int> xs, ys;
+  for (const Tile& t : tiles) {
+    if (t.core.x > 0) xs.push_back(t.core.x);
+    if (t.core.y > 0) ys.push_back(t.core.y);
+  }
+  std::sort(xs.begin(), xs.end());
+  xs.erase(std::unique(xs.begin(), xs.end()), xs.end());
+  std::sort(ys.begin(), ys.end());
+  ys.erase(std::unique(ys.begin(), ys.end()), ys.end());
+  const double reach = options.join_px;
+  auto near_border = [&](const Vec2& p) {
+    for (int x : xs) {
+      if (std::abs(p.x() - x) <= reach) return true;
+    }
+    for (int y : ys) {
+      if (std::abs(p.y() - y) <= reach) return true;
+    }
+    return false;
+  };
+  out.network.lines = JoinEnds(std::move(pieces), options.join_px, near_border, &out.num_joins);
+  for (const Polyline& l : out.network.lines) {
+    const int n = static_cast<int>(l.points.size());
+    out.network.num_active_edges += l.closed ? n : std::max(0, n - 1);
+  }
+  return out;
+}
+
+}  // namespace parsimony::scheduler
