@@ -163,9 +163,28 @@ double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
   const cv::Mat& m = summand_[Orientation(d)];
   const int steps = std::max(1, static_cast<int>(std::ceil(length)));
   double sum = 0;
-  for (int s = 0; s < steps; ++s) {
-    const Vec2 c = a + d * ((s + 0.5) / steps);
-    sum += Bilinear(m, c.x(), c.y());
+  // The hot loop of every proposal. Inside the image's 1 px rim (both ends,
+  // hence every sample) no clamp changes a value, so this path gives what
+  // Bilinear gives, bit for bit, without its clamps.
+  const double lo = 1.5, hi_x = m.cols - 1.5, hi_y = m.rows - 1.5;
+  if (std::min(a.x(), b.x()) >= lo && std::max(a.x(), b.x()) < hi_x &&
+      std::min(a.y(), b.y()) >= lo && std::max(a.y(), b.y()) < hi_y) {
+    const float* data = m.ptr<float>(0);
+    const size_t stride = m.step1();
+    for (int s = 0; s < steps; ++s) {
+      const Vec2 c = a + d * ((s + 0.5) / steps);
+      const double x = c.x() - 0.5, y = c.y() - 0.5;
+      const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+      const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+      const float* r0 = data + y0 * stride + x0;
+      const float* r1 = r0 + stride;
+      sum += (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+    }
+  } else {
+    for (int s = 0; s < steps; ++s) {
+      const Vec2 c = a + d * ((s + 0.5) / steps);
+      sum += Bilinear(m, c.x(), c.y());
+    }
   }
   return sum / steps - options_.gamma;
 }
@@ -224,15 +243,27 @@ double LineEnergy::LengthPenalty(const Vec2& a, const Vec2& b) const {
 }
 
 double LineEnergy::ConnectivityPenalty(const VertexView& v) const {
-  std::vector<Vec2> dirs;
+  // On the stack: this runs for every vertex of every proposal's star.
+  constexpr size_t kInline = 16;
+  Vec2 inline_dirs[kInline];
+  std::vector<Vec2> more;
+  size_t count = 0;
   for (size_t i = 0; i < v.neighbours.size(); ++i) {
     if (!v.edge_marks[i]) continue;
     const Vec2 d = v.neighbours[i] - v.position;
     const double n = d.norm();
-    if (n > 1e-12) dirs.push_back(d / n);
+    if (n <= 1e-12) continue;
+    if (count < kInline) {
+      inline_dirs[count] = d / n;
+    } else {
+      if (more.empty()) more.assign(inline_dirs, inline_dirs + kInline);
+      more.push_back(d / n);
+    }
+    ++count;
   }
-  if (dirs.empty()) return 0;
-  if (dirs.size() == 1) return 1;
+  if (count == 0) return 0;
+  if (count == 1) return 1;
+  const Vec2* dirs = more.empty() ? inline_dirs : more.data();
   // Each pair of active edges leaving p pays 1 − S_{a,b}(cos θ): close to
   // 1 when the two run side by side. Summed over pairs, not only the
   // sharpest: with the maximum alone, a vertex that already has one sharp
@@ -240,8 +271,8 @@ double LineEnergy::ConnectivityPenalty(const VertexView& v) const {
   // fans of long edges along one stroke win (docs/dpp.md). A vertex with
   // two edges pays what the thesis' term gives.
   double penalty = 0;
-  for (size_t i = 0; i < dirs.size(); ++i) {
-    for (size_t j = i + 1; j < dirs.size(); ++j) {
+  for (size_t i = 0; i < count; ++i) {
+    for (size_t j = i + 1; j < count; ++j) {
       penalty += 1 - Sigmoid(dirs[i].dot(dirs[j]), options_.angle_a, options_.angle_b);
     }
   }

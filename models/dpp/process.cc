@@ -141,12 +141,15 @@ VertexView DelaunayProcess::ViewOf(VertexHandle v) const {
   // Neighbours in id order (CGAL's circulator starts wherever its history
   // left it): a term summed over them rounds the same way every time.
   std::vector<std::pair<uint32_t, VertexHandle>> ring;
+  ring.reserve(12);  // a Delaunay vertex has 6 neighbours on average
   auto c = dt_.incident_vertices(v), done = c;
   do {
     if (!dt_.is_infinite(c)) ring.push_back({c->info().id, c});
   } while (++c != done);
   std::sort(ring.begin(), ring.end(),
             [](const auto& x, const auto& y) { return x.first < y.first; });
+  view.neighbours.reserve(ring.size());
+  view.edge_marks.reserve(ring.size());
   for (const auto& [id, n] : ring) {
     view.neighbours.push_back(ToVec(n->point()));
     view.edge_marks.push_back(EdgeMark(v, n));

@@ -45,6 +45,7 @@ std::shared_ptr<ProcessProblem> Problem(bool edges, bool faces) {
   const cv::Mat img = Scene(64, 48);
   LineNetworkOptions o;
   o.alpha = 0.1;  // many points and active edges: every kind of move happens
+  o.length_b_px = 4;  // short edges are cheap on this 64 x 48 image
   auto energy = std::make_shared<MixedEnergy>(img, o);
   ProcessOptions po;
   po.edge_marks = edges;
