@@ -50,7 +50,7 @@ if [ -f "$LEAF/vein_Zelkova_serrata_0.png" ]; then
   start=$(date +%s.%N)
   /usr/bin/time -f "%M" -o "$OUT/leaf.rss" \
     $BIN dpp lines "$LEAF/vein_Zelkova_serrata_0.png" -o "$OUT/leaf.svg" --threads 2 --quiet \
-    --report "$OUT/leaf.json" --max-pixels 20000000
+    --report "$OUT/leaf.json"
   end=$(date +%s.%N)
   $PY - "$(seconds "$start" "$end")" "$OUT/leaf.rss" "$OUT/leaf.json" "$OUT/leaf.svg" \
     "$LEAF/skeleton_Zelkova_serrata_0.png" "$OUT/leaf_overlay.png" <<'PY'
