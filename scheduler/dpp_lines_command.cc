@@ -58,15 +58,15 @@ class DppLinesCommand final : public Command {
     StatusOr<TiledLineNetwork> tiled =
         ExtractLinesTiled(image->pixels, o, executor, callback, &summary);
     if (!tiled.ok()) return tiled.status();
-    const dpp::LineNetwork* network = &tiled->network;
-    if (network->lines.empty()) {
+    const dpp::LineNetwork& network = tiled->network;
+    if (network.lines.empty()) {
       std::fprintf(stderr,
                    "parsimony: warning: %s: no line found; try a lower --alpha, more --proposals, "
                    "or a lower --min-edge-px (lines shorter than about half of it are ignored)\n",
                    ctx.input.c_str());
     }
     double length = 0;
-    for (const Polyline& l : network->lines) {
+    for (const Polyline& l : network.lines) {
       for (size_t i = 0; i + 1 < l.points.size(); ++i) length += (l.points[i + 1] - l.points[i]).norm();
       if (l.closed && l.points.size() > 2) length += (l.points.front() - l.points.back()).norm();
     }
@@ -76,7 +76,7 @@ class DppLinesCommand final : public Command {
       doc.height_px = image->pixels.rows;
       io::SvgPath path;
       path.id = "network";
-      path.polylines = network->lines;
+      path.polylines = network.lines;
       io::SvgStroke stroke;
       stroke.paint = Rgba{0.85, 0.1, 0.1, 1};
       stroke.width_px = stroke_width_;
@@ -87,12 +87,12 @@ class DppLinesCommand final : public Command {
       PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(ctx.output, doc));
     }
     return nlohmann::json{
-        {"brief", ctx.input + ": " + std::to_string(network->lines.size()) + " polylines, " +
-                      std::to_string(network->num_active_edges) + " active edges, " +
-                      std::to_string(network->num_points) + " points"},
-        {"polylines", network->lines.size()},
-        {"active_edges", network->num_active_edges},
-        {"points", network->num_points},
+        {"brief", ctx.input + ": " + std::to_string(network.lines.size()) + " polylines, " +
+                      std::to_string(network.num_active_edges) + " active edges, " +
+                      std::to_string(network.num_points) + " points"},
+        {"polylines", network.lines.size()},
+        {"active_edges", network.num_active_edges},
+        {"points", network.num_points},
         {"length_px", length},
         {"alpha", o.run.model.alpha},
         {"tiles", tiled->num_tiles},

@@ -57,33 +57,26 @@ std::vector<Polyline> ClipPolyline(const Polyline& line, const cv::Rect2d& rect)
   const size_t segments = line.closed ? pts.size() : pts.size() - 1;
   Polyline current;
   bool open_at_start = false;  // the first piece begins at pts[0], inside
+  auto flush = [&] {
+    if (current.points.size() >= 2) out.push_back(current);
+    current = Polyline();
+  };
   for (size_t i = 0; i < segments; ++i) {
     const Vec2& p = pts[i];
     const Vec2& q = pts[(i + 1) % pts.size()];
     double t0, t1;
     if (!ClipSegment(p, q, rect, &t0, &t1)) {
-      if (current.points.size() >= 2) out.push_back(current);
-      current = Polyline();
+      flush();
       continue;
     }
-    if (t0 > 0) {  // enters here
-      if (current.points.size() >= 2) out.push_back(current);
-      current = Polyline();
-    }
+    if (t0 > 0) flush();  // enters here
     if (i == 0 && t0 == 0) open_at_start = true;
     AppendPoint(p + t0 * (q - p), &current);
     AppendPoint(p + t1 * (q - p), &current);
-    if (t1 < 1) {
-      if (current.points.size() >= 2) out.push_back(current);
-      current = Polyline();
-    }
+    if (t1 < 1) flush();  // leaves here
   }
-  const bool whole = out.empty() && open_at_start && line.closed &&
-                     current.points.size() >= pts.size();
-  if (whole) {
-    Polyline closed = line;
-    out.push_back(closed);
-    return out;
+  if (out.empty() && open_at_start && line.closed && current.points.size() >= pts.size()) {
+    return {line};  // all inside
   }
   if (current.points.size() >= 2) {
     // A closed line that runs inside through pts[0]: its last piece and its

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <vector>
 
-
 namespace parsimony::scheduler {
 namespace {
 

@@ -58,6 +58,11 @@ cv::Mat Gray32(const cv::Mat& image) {
   return f;
 }
 
+// The bilinear blend of rows r0 and r1 at columns x0 and x1.
+inline float Blend(const float* r0, const float* r1, int x0, int x1, float fx, float fy) {
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x1]);
+}
+
 float Bilinear(const cv::Mat& m, double x, double y) {
   // Pixel centres are at integer + 0.5.
   x -= 0.5;
@@ -67,9 +72,7 @@ float Bilinear(const cv::Mat& m, double x, double y) {
   const int x1 = std::min(x0 + 1, m.cols - 1), y1 = std::min(y0 + 1, m.rows - 1);
   const float fx = static_cast<float>(std::clamp(x - x0, 0.0, 1.0));
   const float fy = static_cast<float>(std::clamp(y - y0, 0.0, 1.0));
-  const float* r0 = m.ptr<float>(y0);
-  const float* r1 = m.ptr<float>(y1);
-  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x1]);
+  return Blend(m.ptr<float>(y0), m.ptr<float>(y1), x0, x1, fx, fy);
 }
 
 }  // namespace
@@ -176,9 +179,8 @@ double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {
       const double x = c.x() - 0.5, y = c.y() - 0.5;
       const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
       const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-      const float* r0 = data + y0 * stride + x0;
-      const float* r1 = r0 + stride;
-      sum += (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+      const float* r0 = data + y0 * stride;
+      sum += Blend(r0, r0 + stride, x0, x0 + 1, fx, fy);
     }
   } else {
     for (int s = 0; s < steps; ++s) {
