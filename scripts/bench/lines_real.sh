@@ -1,11 +1,15 @@
 #!/usr/bin/env bash
 # `parsimony dpp lines` on images no test made: thin curved drawings of
-# ../shared/tools/gen/gen_lines.py (line_t1, line_t2 at 768x768; precision,
+# ../shared/tools/gen/gen_lines.py (line_t1, line_t2, sketchy_noisy at
+# 768x768; precision,
 # recall and F at 2 px by ../shared/tools/eval/eval_sketch.py; one thread)
 # and the 12.5 MP Zelkova leaf vein image of ../shared/data/linenet (tiled,
 # two threads; precision and recall at 3 px against its skeleton image, a
-# network's output, so approximate). Needs ../shared (not part of the
-# project) and python3 with numpy, scipy and OpenCV. Results:
+# network's output, so approximate), each beside what a user would
+# otherwise do (Otsu threshold + scikit-image skeletonize, chained into
+# polylines: scripts/bench/skeleton_peer.py). Needs ../shared (not part of
+# the project) and python3 with numpy, scipy, scikit-image and OpenCV
+# (Debian: python3-opencv python3-scipy python3-skimage). Results:
 # docs/BENCHMARKS.md.
 #   scripts/bench/lines_real.sh [OUT_DIR] [SEEDS]
 set -euo pipefail
@@ -22,52 +26,54 @@ mkdir -p "$OUT"
 
 seconds() { python3 -c "import sys;print('%.1f'%(float(sys.argv[2])-float(sys.argv[1])))" "$1" "$2"; }
 
-echo "| drawing | seconds (1 thread) | polylines | precision 2 px | recall 2 px | F 2 px |"
-echo "| --- | --- | --- | --- | --- | --- |"
+PEER=scripts/bench/skeleton_peer.py
+echo "| drawing | tool | seconds (1 thread) | polylines | vertices | precision 2 px | recall 2 px | F 2 px | junction recall 3 px |"
+echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+row() {  # NAME TOOL SECONDS POLYLINES SVG GT
+  $PY $SHARED/tools/eval/eval_sketch.py "$5" "$6" --json > "$5.eval.json"
+  $PY - "$1" "$2" "$3" "$4" "$5.eval.json" <<'PY'
+import json, sys
+name, tool, secs, polylines, ev = sys.argv[1:]
+e = json.load(open(ev))
+print(f"| {name} | {tool} | {secs} | {polylines} | {e['control_points']} | {e['precision_2px']:.3f} "
+      f"| {e['recall_2px']:.3f} | {e['f_2px']:.3f} | {e['junction_recall']:.2f} |")
+PY
+}
+field() { $PY -c "import json,sys;d=json.load(open(sys.argv[1]));print(d.get('result', d)[sys.argv[2]])" "$1" "$2"; }
 for seed in $SEEDS; do
   g="$OUT/gen-$seed"
   [ -f "$g/gt.json" ] || $PY $SHARED/tools/gen/gen_lines.py --seed "$seed" --out "$g" --size 768 > /dev/null
-  for t in 1 2; do
+  for img in line_t1 line_t2 sketchy_noisy; do
     start=$(date +%s.%N)
-    $BIN dpp lines "$g/line_t$t.png" -o "$g/t$t.svg" --threads 1 --quiet --report "$g/t$t.json"
+    $BIN dpp lines "$g/$img.png" -o "$g/$img.svg" --threads 1 --quiet --report "$g/$img.json"
     end=$(date +%s.%N)
-    $PY $SHARED/tools/eval/eval_sketch.py "$g/t$t.svg" "$g/gt.json" --json > "$g/t$t.eval.json"
-    $PY - "seed $seed line_t$t" "$(seconds "$start" "$end")" "$g/t$t.json" "$g/t$t.eval.json" <<'PY'
-import json, sys
-name, secs, report, ev = sys.argv[1:]
-r = json.load(open(report))["result"]
-e = json.load(open(ev))
-print(f"| {name} | {secs} | {r['polylines']} | {e['precision_2px']:.3f} | {e['recall_2px']:.3f} | {e['f_2px']:.3f} |")
-PY
+    row "seed $seed $img" "dpp lines" "$(seconds "$start" "$end")" \
+      "$(field "$g/$img.json" polylines)" "$g/$img.svg" "$g/gt.json"
+    $PY $PEER "$g/$img.png" "$g/$img.skeleton.svg" > "$g/$img.skeleton.json"
+    row "seed $seed $img" "Otsu + skeletonize" \
+      "$($PY -c "import json,sys;print('%.1f'%json.load(open(sys.argv[1]))['seconds'])" "$g/$img.skeleton.json")" \
+      "$(field "$g/$img.skeleton.json" polylines)" "$g/$img.skeleton.svg" "$g/gt.json"
   done
 done
 
 LEAF=$SHARED/data/linenet/leaf_zelkova
-if [ -f "$LEAF/vein_Zelkova_serrata_0.png" ]; then
-  echo
-  echo "| leaf | size | tiles | seconds (2 threads) | peak RSS MB | polylines | precision 3 px | recall 3 px |"
-  echo "| --- | --- | --- | --- | --- | --- | --- | --- |"
-  start=$(date +%s.%N)
-  /usr/bin/time -f "%M" -o "$OUT/leaf.rss" \
-    $BIN dpp lines "$LEAF/vein_Zelkova_serrata_0.png" -o "$OUT/leaf.svg" --threads 2 --quiet \
-    --report "$OUT/leaf.json"
-  end=$(date +%s.%N)
-  $PY - "$(seconds "$start" "$end")" "$OUT/leaf.rss" "$OUT/leaf.json" "$OUT/leaf.svg" \
-    "$LEAF/skeleton_Zelkova_serrata_0.png" "$OUT/leaf_overlay.png" <<'PY'
+leaf_row() {  # TOOL SECONDS RSS_FILE TILES POLYLINES SVG OVERLAY
+  $PY - "$@" "$LEAF/skeleton_Zelkova_serrata_0.png" <<'PY'
 import json, re, sys
 import cv2
 import numpy as np
-secs, rss, report, svg, skel_path, overlay_path = sys.argv[1:]
-r = json.load(open(report))["result"]
+tool, secs, rss, tiles, polylines, svg, overlay_path, skel_path = sys.argv[1:]
 skel = cv2.imread(skel_path, cv2.IMREAD_GRAYSCALE) > 127
 h, w = skel.shape
 # Our polylines, from the SVG's M/L/Z path data.
 ours = np.zeros((h, w), np.uint8)
 samples = []
+vertices = 0
 for d in re.findall(r' d="([^"]*)"', open(svg).read()):
     for sub in re.findall(r'M[^M]*', d):
         nums = [float(v) for v in re.findall(r'-?[\d.]+(?:e-?\d+)?', sub)]
         pts = np.array(nums).reshape(-1, 2)
+        vertices += len(pts)
         if sub.rstrip().endswith('Z'):
             pts = np.vstack([pts, pts[:1]])
         for a, b in zip(pts[:-1], pts[1:]):
@@ -87,10 +93,30 @@ else:
     precision = 0.0
 recall = float((d_ours[skel] <= 3).mean()) if skel.any() else 0.0
 peak = int(open(rss).read().strip().splitlines()[-1]) / 1024
-print(f"| zelkova | {w}x{h} | {r.get('tiles', 1)} | {secs} | {peak:.0f} | {r['polylines']} | {precision:.3f} | {recall:.3f} |")
+print(f"| zelkova {w}x{h} | {tool} | {tiles} | {secs} | {peak:.0f} | {polylines} | {vertices} | {precision:.3f} | {recall:.3f} |")
 small = cv2.resize(cv2.cvtColor((~skel).astype(np.uint8) * 255, cv2.COLOR_GRAY2BGR), (w // 4, h // 4),
                    interpolation=cv2.INTER_AREA)
 small[cv2.resize(ours, (w // 4, h // 4), interpolation=cv2.INTER_AREA) > 40] = (0, 0, 220)
 cv2.imwrite(overlay_path, small)
 PY
+}
+if [ -f "$LEAF/vein_Zelkova_serrata_0.png" ]; then
+  echo
+  echo "| leaf | tool | tiles | seconds | peak RSS MB | polylines | vertices | precision 3 px | recall 3 px |"
+  echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+  start=$(date +%s.%N)
+  /usr/bin/time -f "%M" -o "$OUT/leaf.rss" \
+    $BIN dpp lines "$LEAF/vein_Zelkova_serrata_0.png" -o "$OUT/leaf.svg" --threads 2 --quiet \
+    --report "$OUT/leaf.json"
+  end=$(date +%s.%N)
+  leaf_row "dpp lines, 2 threads" "$(seconds "$start" "$end")" "$OUT/leaf.rss" \
+    "$(field "$OUT/leaf.json" tiles)" "$(field "$OUT/leaf.json" polylines)" "$OUT/leaf.svg" \
+    "$OUT/leaf_overlay.png"
+  start=$(date +%s.%N)
+  /usr/bin/time -f "%M" -o "$OUT/leaf_skeleton.rss" \
+    $PY $PEER "$LEAF/vein_Zelkova_serrata_0.png" "$OUT/leaf_skeleton.svg" > "$OUT/leaf_skeleton.json"
+  end=$(date +%s.%N)
+  leaf_row "Otsu + skeletonize, 1 thread" "$(seconds "$start" "$end")" "$OUT/leaf_skeleton.rss" 1 \
+    "$(field "$OUT/leaf_skeleton.json" polylines)" "$OUT/leaf_skeleton.svg" \
+    "$OUT/leaf_skeleton_overlay.png"
 fi
