@@ -25,6 +25,9 @@ namespace parsimony::scheduler {
 namespace fs = std::filesystem;
 namespace {
 
+// The whole plan of a batch, beside its journals (WritePlan, ReadPlan).
+constexpr char kPlanName[] = "batch-plan.json";
+
 bool HasExtension(const fs::path& p, const std::vector<std::string>& extensions) {
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(),
@@ -400,31 +403,50 @@ class JournalLock {
   int fd_ = -1;
 };
 
+// Removes the temporaries in `dir` of the files named in `bases` for which
+// `stale` holds.
+int RemoveTemporariesOf(const fs::path& dir, const std::set<std::string>& bases,
+                        const std::function<bool(const fs::path&)>& stale) {
+  int removed = 0;
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(dir.empty() ? fs::path(".") : dir, ec);
+       !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const size_t tmp = name.rfind(".tmp.");
+    if (tmp == std::string::npos) continue;
+    const std::string base = name.substr(0, tmp);
+    if (bases.count(base) && io::IsTemporaryOf(name, base) && stale(it->path())) {
+      std::error_code rm;
+      if (fs::remove(it->path(), rm)) ++removed;
+    }
+  }
+  return removed;
+}
+
 // Removes the temporaries a killed run of this shard left beside its
 // outputs. Only this shard's own outputs: other shards of an array job may
-// be writing theirs into the same directory right now.
-int RemoveStaleTemporaries(const std::vector<BatchItem>& items, const std::string& extension) {
+// be writing theirs into the same directory right now. The plan, which
+// every shard writes, is another matter: its temporaries are known stale
+// when this run is the directory's only batch (one shard, holding the
+// lock), else only once older than any write of the plan takes.
+int RemoveStaleTemporaries(const std::vector<BatchItem>& items, const BatchOptions& options) {
   std::map<fs::path, std::set<std::string>> bases;
   for (const BatchItem& item : items) {
     const fs::path stem(item.output_stem);
-    bases[stem.parent_path()].insert(stem.filename().string() + extension);
+    bases[stem.parent_path()].insert(stem.filename().string() + options.output_extension);
     bases[stem.parent_path()].insert(stem.filename().string() + ".json");
   }
+  const auto always = [](const fs::path&) { return true; };
   int removed = 0;
-  for (const auto& [dir, names] : bases) {
-    std::error_code ec;
-    for (auto it = fs::directory_iterator(dir.empty() ? fs::path(".") : dir, ec);
-         !ec && it != fs::directory_iterator(); it.increment(ec)) {
-      const std::string name = it->path().filename().string();
-      const size_t tmp = name.rfind(".tmp.");
-      if (tmp == std::string::npos) continue;
-      const std::string base = name.substr(0, tmp);
-      if (names.count(base) && io::IsTemporaryOf(name, base)) {
-        std::error_code rm;
-        if (fs::remove(it->path(), rm)) ++removed;
-      }
-    }
-  }
+  for (const auto& [dir, names] : bases) removed += RemoveTemporariesOf(dir, names, always);
+  const bool sole_writer = options.shard_count == 1;
+  removed += RemoveTemporariesOf(
+      options.output_dir, {kPlanName}, [&](const fs::path& p) {
+        if (sole_writer) return true;
+        std::error_code ec;
+        const auto written = fs::last_write_time(p, ec);
+        return !ec && fs::file_time_type::clock::now() - written > std::chrono::minutes(1);
+      });
   return removed;
 }
 
@@ -452,7 +474,7 @@ Status WritePlan(const BatchOptions& options, const std::vector<BatchItem>& all)
                                {"shard_count", options.shard_count},
                                {"options", options.options_fingerprint},
                                {"inputs", inputs}};
-  return io::WriteFileAtomically((fs::path(options.output_dir) / "batch-plan.json").string(),
+  return io::WriteFileAtomically((fs::path(options.output_dir) / kPlanName).string(),
                                  io::JsonLine(plan) + "\n");
 }
 
@@ -497,7 +519,7 @@ StatusOr<BatchSummary> RunBatch(const BatchOptions& options,
   summary.planned = static_cast<int>(plan.size());
   summary.total_inputs = static_cast<int>(all_shards.size());
   summary.journal_path = journal->path();
-  summary.stale_temporaries = RemoveStaleTemporaries(plan, options.output_extension);
+  summary.stale_temporaries = RemoveStaleTemporaries(plan, options);
   std::vector<const BatchItem*> todo;
   for (const BatchItem& item : plan) {
     if (const nlohmann::json* done = journal->Find(item.key)) {
@@ -603,7 +625,7 @@ StatusOr<BatchSummary> RunBatch(const BatchOptions& options,
 }
 
 StatusOr<BatchPlan> ReadPlan(const std::string& dir) {
-  const std::string path = (fs::path(dir) / "batch-plan.json").string();
+  const std::string path = (fs::path(dir) / kPlanName).string();
   std::error_code ec;
   if (!fs::exists(path, ec)) {
     if (!fs::is_directory(dir, ec)) return NotFound("\"" + dir + "\" is not a directory");

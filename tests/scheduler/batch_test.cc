@@ -1,5 +1,6 @@
 #include "scheduler/batch.h"
 
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -245,6 +246,44 @@ TEST(BatchTest, AResumeRemovesItsOwnStaleTemporariesOnly) {
   EXPECT_FALSE(std::filesystem::exists(report));
   EXPECT_TRUE(std::filesystem::exists(other));
   EXPECT_TRUE(std::filesystem::exists(lookalike));
+}
+
+// A run killed while writing the plan (which every shard writes) leaves
+// batch-plan.json.tmp.PID.N: the only batch of a directory removes it; one
+// shard of several removes it only once no shard can still be writing it.
+TEST(BatchTest, AResumeRemovesAStalePlanTemporary) {
+  TempDir dir;
+  dir.Write("a.png", "x");
+  dir.Write("b.png", "x");
+  std::filesystem::create_directories(dir.File("out"));
+  const std::string plan_tmp = dir.Write("out/batch-plan.json.tmp.4242.0", "{\"comm");
+  BatchOptions o;
+  o.inputs = {dir.File("a.png"), dir.File("b.png")};
+  o.output_dir = dir.File("out");
+  o.output_extension = ".svg";
+  const auto ok = [](const BatchItem&, int, nlohmann::json*) { return Status::Ok(); };
+  auto s = RunBatch(o, ok);
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->stale_temporaries, 1);
+  EXPECT_FALSE(std::filesystem::exists(plan_tmp));
+
+  TempDir sharded;
+  sharded.Write("a.png", "x");
+  sharded.Write("b.png", "x");
+  std::filesystem::create_directories(sharded.File("out"));
+  const std::string fresh = sharded.Write("out/batch-plan.json.tmp.4242.0", "{\"comm");
+  const std::string old = sharded.Write("out/batch-plan.json.tmp.4243.0", "{\"comm");
+  std::filesystem::last_write_time(
+      old, std::filesystem::file_time_type::clock::now() - std::chrono::minutes(5));
+  o.inputs = {sharded.File("a.png"), sharded.File("b.png")};
+  o.output_dir = sharded.File("out");
+  o.shard_count = 2;
+  o.shard_index = 0;
+  s = RunBatch(o, ok);
+  ASSERT_TRUE(s.ok());
+  EXPECT_EQ(s->stale_temporaries, 1);
+  EXPECT_TRUE(std::filesystem::exists(fresh));  // another shard may be writing it
+  EXPECT_FALSE(std::filesystem::exists(old));
 }
 
 TEST(BatchTest, ManifestGivesPathsRelativeToItselfAndPerImageOptions) {
