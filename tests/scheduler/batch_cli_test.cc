@@ -155,19 +155,27 @@ TEST(BatchCliTest, KilledAtTenMomentsAndResumedEndsAsAnUninterruptedRun) {
   int killed_mid_run = 0;
   for (int k = 0; k < 10; ++k) {
     const std::string out = dir.File("killed" + std::to_string(k));
-    pid = Spawn(args_for(out));
     const size_t target = static_cast<size_t>(k * 8 / 10);
-    bool exited = false;
-    while (!exited && JournalLines(out + "/journal.jsonl").size() < target) {
-      exited = ::waitpid(pid, &status, WNOHANG) == pid;
-      std::this_thread::sleep_for(std::chrono::milliseconds(2));
-    }
-    if (!exited) {
-      std::this_thread::sleep_for(std::chrono::duration<double>(per_image * ((k * 7) % 10) / 10));
+    // With -j 2 the last images finish close together, so a late moment can
+    // find the run already over; it is then tried again, sooner, on a fresh
+    // directory, rather than counted as a kill that never happened.
+    double delay = per_image * ((k * 7) % 10) / 10;
+    bool killed = false;
+    for (int attempt = 0; attempt < 4 && !killed; ++attempt, delay /= 3) {
+      fs::remove_all(out);
+      pid = Spawn(args_for(out));
+      bool exited = false;
+      while (!exited && JournalLines(out + "/journal.jsonl").size() < target) {
+        exited = ::waitpid(pid, &status, WNOHANG) == pid;
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      }
+      if (exited) continue;
+      std::this_thread::sleep_for(std::chrono::duration<double>(delay));
       ::kill(pid, SIGKILL);
       ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+      killed = WIFSIGNALED(status);
     }
-    if (!exited && WIFSIGNALED(status)) ++killed_mid_run;
+    if (killed) ++killed_mid_run;
     const Outcome resumed =
         RunParsimony("batch sketch " + dir.File("in") + " --chains 2 -j 2 --threads 2 -o " + out);
     ASSERT_EQ(resumed.code, 0) << "moment " << k << ": " << resumed.err;
@@ -183,7 +191,7 @@ TEST(BatchCliTest, KilledAtTenMomentsAndResumedEndsAsAnUninterruptedRun) {
     for (const auto& [key, n] : times) EXPECT_EQ(n, 1) << key << " at moment " << k;
   }
   // The moments must fall inside the run, or the test shows nothing.
-  EXPECT_GE(killed_mid_run, 8);
+  EXPECT_GE(killed_mid_run, 9);
 }
 
 TEST(BatchCliTest, ASecondBatchOnTheSameDirectoryIsRefusedNamingTheHolder) {
