@@ -7,7 +7,9 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <set>
 #include <sstream>
+#include <unordered_map>
 
 #include <glog/logging.h>
 
@@ -120,7 +122,21 @@ class CurveModel {
 
   CurveModel(std::vector<Vec2> vertices, const std::vector<std::pair<int, int>>& edges,
              const CurveNetworkOptions& options)
-      : vertices_(std::move(vertices)), options_(options), ends_(vertices_.size()) {
+      : vertices_(std::move(vertices)),
+        options_(options),
+        ends_(vertices_.size()),
+        through_(vertices_.size()),
+        stamp_(vertices_.size(), 0) {
+    neighbours_.resize(vertices_.size());
+    edge_of_.resize(vertices_.size());
+    for (const auto& [a, b] : edges) {
+      const int e = static_cast<int>(cover_.size());
+      cover_.push_back(0);
+      neighbours_[a].push_back(b);
+      edge_of_[a].push_back(e);
+      neighbours_[b].push_back(a);
+      edge_of_[b].push_back(e);
+    }
     for (const auto& [a, b] : edges) AddCurve(MakeCurve({a, b}));
     energy_ = RecomputeEnergy();
   }
@@ -147,7 +163,12 @@ class CurveModel {
     undo_removed_.clear();
     undo_added_.clear();
     undo_energy_ = energy_;
-    return rng.Uniform() < 0.5 ? ProposeMerge(rng) : ProposeSplit(rng);
+    const double u = rng.Uniform();
+    if (u < 0.3) return ProposeMerge(rng);
+    if (u < 0.6) return ProposeSplit(rng);
+    if (u < 0.8) return ProposeReconnect(rng);
+    if (u < 0.9) return ProposeExtend(rng);
+    return ProposeRetract(rng);
   }
   void Accept() {}
   void Reject() {
@@ -163,16 +184,52 @@ class CurveModel {
   Curve MakeCurve(std::vector<int> path) const {
     Curve c;
     c.path = std::move(path);
-    std::vector<Vec2> pts;
-    for (int v : c.path) pts.push_back(vertices_[v]);
-    c.bezier = FitCubic(pts, &c.residual);
+    // The chain proposes the same paths again and again (a split undone by
+    // a merge, a rejected move retried): fits are kept per path, in one
+    // orientation, and reversed for the other.
+    const bool reversed = c.path.back() < c.path.front();
+    std::vector<int> key = c.path;
+    if (reversed) std::reverse(key.begin(), key.end());
+    auto it = fits_.find(key);
+    if (it == fits_.end()) {
+      if (fits_.size() >= kMaxCachedFits) fits_.clear();
+      Fit fit;
+      std::vector<Vec2> pts;
+      pts.reserve(key.size());
+      for (int v : key) pts.push_back(vertices_[v]);
+      fit.bezier = FitCubic(pts, &fit.residual);
+      it = fits_.emplace(std::move(key), std::move(fit)).first;
+    }
+    c.residual = it->second.residual;
+    c.bezier = it->second.bezier;
+    if (reversed) {
+      std::vector<Vec2>& cp = c.bezier.mutable_control_points();
+      std::reverse(cp.begin(), cp.end());
+    }
     return c;
   }
+  struct Fit {
+    Bezier bezier;
+    double residual = 0;
+  };
+  struct PathHash {
+    size_t operator()(const std::vector<int>& path) const {
+      uint64_t h = 1469598103934665603ULL;  // FNV-1a over the vertex ids
+      for (int v : path) h = (h ^ static_cast<uint32_t>(v)) * 1099511628211ULL;
+      return static_cast<size_t>(h);
+    }
+  };
+  static constexpr size_t kMaxCachedFits = 1 << 18;
+  mutable std::unordered_map<std::vector<int>, Fit, PathHash> fits_;
   int AddCurve(Curve c) {
     const int id = next_id_++;
-    ends_[c.path.front()].push_back(id);
-    ends_[c.path.back()].push_back(id);
+    for (int v : {c.path.front(), c.path.back()}) {
+      ends_[v].push_back(id);
+      if (ends_[v].size() == 2) merge_vertices_.insert(v);
+    }
     interior_ += static_cast<int64_t>(c.path.size()) - 2;
+    for (size_t i = 1; i + 1 < c.path.size(); ++i) through_[c.path[i]].push_back(id);
+    for (size_t i = 0; i + 1 < c.path.size(); ++i) ++cover_[EdgeIndex(c.path[i], c.path[i + 1])];
     curves_.emplace(id, std::move(c));
     return id;
   }
@@ -183,35 +240,38 @@ class CurveModel {
     for (int v : {c.path.front(), c.path.back()}) {
       auto& e = ends_[v];
       e.erase(std::find(e.begin(), e.end(), id));
+      if (e.size() == 1) merge_vertices_.erase(v);
     }
     interior_ -= static_cast<int64_t>(c.path.size()) - 2;
+    for (size_t i = 1; i + 1 < c.path.size(); ++i) {
+      auto& t = through_[c.path[i]];
+      t.erase(std::find(t.begin(), t.end(), id));
+    }
+    for (size_t i = 0; i + 1 < c.path.size(); ++i) --cover_[EdgeIndex(c.path[i], c.path[i + 1])];
     return c;
   }
-  // Pairs of curves ending at v whose union is a simple path.
+  // Pairs of curves ending at v whose union is a simple path (they share
+  // no vertex but v).
   std::vector<std::pair<int, int>> MergesAt(int v) const {
     std::vector<int> e = ends_[v];
     std::sort(e.begin(), e.end());
     std::vector<std::pair<int, int>> pairs;
     for (size_t i = 0; i < e.size(); ++i) {
+      const Curve& a = curves_.at(e[i]);
+      ++stamp_id_;
+      for (int u : a.path) stamp_[u] = stamp_id_;
       for (size_t j = i + 1; j < e.size(); ++j) {
-        const Curve& a = curves_.at(e[i]);
         const Curve& b = curves_.at(e[j]);
-        std::vector<int> va = a.path, vb = b.path;
-        std::sort(va.begin(), va.end());
-        std::sort(vb.begin(), vb.end());
-        std::vector<int> common;
-        std::set_intersection(va.begin(), va.end(), vb.begin(), vb.end(),
-                              std::back_inserter(common));
-        if (common.size() == 1) pairs.push_back({e[i], e[j]});
+        int common = 0;
+        for (int u : b.path) common += stamp_[u] == stamp_id_;
+        if (common == 1) pairs.push_back({e[i], e[j]});
       }
     }
     return pairs;
   }
   int64_t CountMerges() const {
     int64_t n = 0;
-    for (size_t v = 0; v < vertices_.size(); ++v) {
-      if (ends_[v].size() >= 2) n += static_cast<int64_t>(MergesAt(static_cast<int>(v)).size());
-    }
+    for (int v : merge_vertices_) n += static_cast<int64_t>(MergesAt(v).size());
     return n;
   }
 
@@ -220,9 +280,8 @@ class CurveModel {
     p.move = 0;
     // Every (vertex, pair) site, in vertex order.
     std::vector<std::pair<int, std::pair<int, int>>> sites;
-    for (size_t v = 0; v < vertices_.size(); ++v) {
-      if (ends_[v].size() < 2) continue;
-      for (const auto& pr : MergesAt(static_cast<int>(v))) sites.push_back({int(v), pr});
+    for (int v : merge_vertices_) {
+      for (const auto& pr : MergesAt(v)) sites.push_back({v, pr});
     }
     if (sites.empty()) {
       p.feasible = false;
@@ -287,10 +346,179 @@ class CurveModel {
     return p;
   }
 
+  // Reconnection at a junction: a curve A passing through v and a curve B
+  // ending there; A is cut at v and one of its halves continues into B
+  // (a T-junction's stem and its bar exchange a half). Sites (v, A, B,
+  // half) number Σ_v |through_v|·|ends_v|·2 and the move leaves every
+  // vertex's counts as they were, so it is its own reverse with a
+  // proposal ratio of 1; a site whose join would repeat a vertex is
+  // infeasible.
+  Proposal ProposeReconnect(Rng& rng) {
+    Proposal p;
+    p.move = 2;
+    int64_t sites = 0;
+    for (size_t v = 0; v < vertices_.size(); ++v) {
+      sites += static_cast<int64_t>(through_[v].size() * ends_[v].size()) * 2;
+    }
+    if (sites == 0) {
+      p.feasible = false;
+      return p;
+    }
+    int64_t k = static_cast<int64_t>(rng.UniformInt(uint64_t(sites)));
+    int v = 0;
+    for (;; ++v) {
+      const int64_t here = static_cast<int64_t>(through_[v].size() * ends_[v].size()) * 2;
+      if (k < here) break;
+      k -= here;
+    }
+    const int half = static_cast<int>(k % 2);
+    k /= 2;
+    const int a_id = through_[v][k / static_cast<int64_t>(ends_[v].size())];
+    const int b_id = ends_[v][k % static_cast<int64_t>(ends_[v].size())];
+    const Curve& a = curves_.at(a_id);
+    const Curve& b = curves_.at(b_id);
+    const size_t at = std::find(a.path.begin(), a.path.end(), v) - a.path.begin();
+    // The half that joins B runs from its far end to v; B from v on.
+    std::vector<int> joined, rest;
+    if (half == 0) {
+      joined.assign(a.path.begin(), a.path.begin() + at + 1);
+      rest.assign(a.path.begin() + at, a.path.end());
+    } else {
+      joined.assign(a.path.rbegin(), a.path.rend() - at);
+      rest.assign(a.path.rbegin() + (a.path.size() - 1 - at), a.path.rend());
+    }
+    std::vector<int> pb = b.path;
+    if (pb.back() == v) std::reverse(pb.begin(), pb.end());
+    std::vector<int> seen = joined;
+    seen.insert(seen.end(), pb.begin() + 1, pb.end());
+    std::vector<int> sorted = seen;
+    std::sort(sorted.begin(), sorted.end());
+    if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) {
+      p.feasible = false;
+      return p;
+    }
+    Curve ca = RemoveCurve(a_id);
+    Curve cb = RemoveCurve(b_id);
+    const double before = CurveEnergy(ca) + CurveEnergy(cb);
+    undo_removed_ = {std::move(ca), std::move(cb)};
+    Curve x = MakeCurve(std::move(seen)), y = MakeCurve(std::move(rest));
+    const double after = CurveEnergy(x) + CurveEnergy(y);
+    undo_added_ = {AddCurve(std::move(x)), AddCurve(std::move(y))};
+    energy_ += after - before;
+    p.delta_energy = after - before;
+    p.log_proposal_ratio = 0;
+    return p;
+  }
+
+  // The index of edge ab (a vertex has a handful of edges: a scan).
+  int EdgeIndex(int a, int b) const {
+    const std::vector<int>& n = neighbours_[a];
+    for (size_t k = 0; k < n.size(); ++k) {
+      if (n[k] == b) return edge_of_[a][k];
+    }
+    LOG(FATAL) << "no edge " << a << "-" << b;
+    return -1;
+  }
+  int Cover(int a, int b) const { return cover_[EdgeIndex(a, b)]; }
+
+  // Curve sets per edge (thesis 6.3.2: a mark is a set of curve indices):
+  // a curve may run on over an edge that another curve already covers, so
+  // that at a crossing resolved into two junctions joined by a short edge
+  // both strokes pass through it. Extend: a curve end takes one more edge,
+  // covered by another curve and leading to a vertex not on the curve;
+  // retract, its reverse: a curve of >= 2 edges gives back an end edge
+  // that another curve also covers.
+  struct EndSite {
+    int id;
+    bool back;     // the curve's last vertex (else its first)
+    int to = -1;   // extend: the vertex reached
+  };
+  std::vector<EndSite> ExtendSites() const {
+    std::vector<EndSite> sites;
+    for (const auto& [id, c] : curves_) {
+      for (bool back : {false, true}) {
+        const int v = back ? c.path.back() : c.path.front();
+        for (int w : neighbours_[v]) {
+          if (Cover(v, w) == 0) continue;
+          if (std::find(c.path.begin(), c.path.end(), w) != c.path.end()) continue;
+          sites.push_back({id, back, w});
+        }
+      }
+    }
+    return sites;
+  }
+  std::vector<EndSite> RetractSites() const {
+    std::vector<EndSite> sites;
+    for (const auto& [id, c] : curves_) {
+      if (c.path.size() < 3) continue;
+      const size_t n = c.path.size();
+      if (Cover(c.path[0], c.path[1]) >= 2) sites.push_back({id, false});
+      if (Cover(c.path[n - 1], c.path[n - 2]) >= 2) sites.push_back({id, true});
+    }
+    return sites;
+  }
+  Proposal ReplaceCurve(int id, std::vector<int> path) {
+    Proposal p;
+    Curve old = RemoveCurve(id);
+    const double before = CurveEnergy(old);
+    undo_removed_ = {std::move(old)};
+    Curve c = MakeCurve(std::move(path));
+    const double after = CurveEnergy(c);
+    undo_added_ = {AddCurve(std::move(c))};
+    energy_ += after - before;
+    p.delta_energy = after - before;
+    return p;
+  }
+  Proposal ProposeExtend(Rng& rng) {
+    const std::vector<EndSite> sites = ExtendSites();
+    if (sites.empty()) return Infeasible(3);
+    const EndSite site = sites[rng.UniformInt(uint64_t(sites.size()))];
+    std::vector<int> path = curves_.at(site.id).path;
+    if (site.back) {
+      path.push_back(site.to);
+    } else {
+      path.insert(path.begin(), site.to);
+    }
+    Proposal p = ReplaceCurve(site.id, std::move(path));
+    p.move = 3;
+    p.log_proposal_ratio =
+        std::log(double(sites.size())) - std::log(double(RetractSites().size()));
+    return p;
+  }
+  Proposal ProposeRetract(Rng& rng) {
+    const std::vector<EndSite> sites = RetractSites();
+    if (sites.empty()) return Infeasible(4);
+    const EndSite site = sites[rng.UniformInt(uint64_t(sites.size()))];
+    std::vector<int> path = curves_.at(site.id).path;
+    if (site.back) {
+      path.pop_back();
+    } else {
+      path.erase(path.begin());
+    }
+    Proposal p = ReplaceCurve(site.id, std::move(path));
+    p.move = 4;
+    p.log_proposal_ratio =
+        std::log(double(sites.size())) - std::log(double(ExtendSites().size()));
+    return p;
+  }
+  static Proposal Infeasible(int move) {
+    Proposal p;
+    p.move = move;
+    p.feasible = false;
+    return p;
+  }
+
+  std::vector<std::vector<int>> neighbours_;
+  std::vector<std::vector<int>> edge_of_;  // the edge index of each neighbour
+  std::vector<int> cover_;                 // curves covering each edge
   std::vector<Vec2> vertices_;
   CurveNetworkOptions options_;
   std::map<int, Curve> curves_;           // by id: a deterministic order
   std::vector<std::vector<int>> ends_;    // curve ids ending at each vertex
+  std::vector<std::vector<int>> through_; // curve ids passing through each vertex
+  std::set<int> merge_vertices_;          // vertices where >= 2 curves end, in order
+  mutable std::vector<uint32_t> stamp_;   // MergesAt's marks, by vertex
+  mutable uint32_t stamp_id_ = 0;
   int64_t interior_ = 0;                  // Σ (path length − 2): split sites
   int next_id_ = 0;
   double energy_ = 0;
@@ -336,6 +564,9 @@ CurveNetwork GroupIntoCurves(const std::vector<Polyline>& lines,
       best_state = model.Save();
     }
   }
+  // Every move updates the energy by its difference; what the chain ends
+  // with must equal the sum over its curves (tests read it).
+  out.energy_drift = std::fabs(model.Energy() - model.RecomputeEnergy());
   for (const auto& c : best_state) {
     out.curves.push_back(c.bezier);
     out.fidelity_px2 += c.residual;

@@ -39,7 +39,7 @@ struct CurveNetworkOptions {
   // λ of eq. 6.12, in [0, 1): higher gives fewer curves.
   double lambda = 0.5;
   // What one curve costs, in px² of squared distance; > 0.
-  double curve_cost_px2 = 40;
+  double curve_cost_px2 = 120;
   // ε of eq. 6.11 (> 0); only scales the reported total energy (see above).
   double epsilon = 1e-3;
   // Proposals of the merge/split chain per active edge; >= 1.
@@ -61,6 +61,7 @@ struct CurveNetwork {
   std::vector<Bezier> curves;  // cubic
   double fidelity_px2 = 0;     // U_fidelity of the result
   double energy = 0;           // U_curve_network
+  double energy_drift = 0;     // |incremental − recomputed| at the chain's end
 };
 
 // Groups the segments of `lines` (polylines sharing vertices where they

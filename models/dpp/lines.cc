@@ -32,6 +32,8 @@ Status LineNetworkOptions::Check() const {
     err << "LineNetworkOptions.angle_b = " << angle_b << " must be in (0, 1]";
   } else if (!(smoothing_px >= 0) || !(band_px >= 0.5)) {
     err << "LineNetworkOptions: smoothing_px must be >= 0 and band_px >= 0.5";
+  } else if (!(max_loop_width_px >= 0)) {
+    err << "LineNetworkOptions.max_loop_width_px = " << max_loop_width_px << " must be >= 0";
   } else if (!(gradient_percentile > 0 && gradient_percentile <= 100)) {
     err << "LineNetworkOptions.gradient_percentile = " << gradient_percentile
         << " must be in (0, 100]";
@@ -362,6 +364,103 @@ std::vector<Polyline> ChainActiveEdges(const DelaunayProcess& process) {
   return lines;
 }
 
+namespace {
+
+double PathLength(const Polyline& l) {
+  double length = 0;
+  const size_t n = l.points.size();
+  for (size_t i = 0; i + 1 < n + (l.closed ? 1 : 0); ++i) {
+    length += (l.points[(i + 1) % n] - l.points[i]).norm();
+  }
+  return length;
+}
+
+}  // namespace
+
+int CollapseThinLoops(double max_width_px, DelaunayProcess* process,
+                      std::vector<Polyline>* lines) {
+  using Key = std::pair<double, double>;
+  auto key = [](const Vec2& p) { return Key(p.x(), p.y()); };
+  // The mean width of a closed polygon, 2·area / perimeter: a loop that
+  // goes out along a stroke and comes back beside itself encloses nothing.
+  auto width = [](const std::vector<Vec2>& ring) {
+    double area2 = 0, perimeter = 0;
+    for (size_t i = 0; i < ring.size(); ++i) {
+      const Vec2& p = ring[i];
+      const Vec2& q = ring[(i + 1) % ring.size()];
+      area2 += p.x() * q.y() - q.x() * p.y();
+      perimeter += (q - p).norm();
+    }
+    return perimeter > 0 ? std::fabs(area2) / perimeter : 0.0;
+  };
+  std::map<Key, int> ends;
+  for (const Polyline& l : *lines) {
+    if (l.points.size() < 2) continue;
+    ++ends[key(l.points.front())];
+    if (!l.closed) ++ends[key(l.points.back())];
+  }
+  // Segments to unmark, as pairs of points.
+  std::vector<std::pair<Vec2, Vec2>> drop;
+  for (const Polyline& l : *lines) {
+    if (!l.closed || l.points.size() < 3 || width(l.points) > max_width_px) continue;
+    // Out from the vertex it hangs from (a ring: from its point farthest
+    // from the first) to the point farthest from there; the way back goes.
+    const size_t n = l.points.size();
+    auto farthest_from = [&](size_t from) {
+      size_t best = from;
+      for (size_t i = 0; i < n; ++i) {
+        if ((l.points[i] - l.points[from]).squaredNorm() >
+            (l.points[best] - l.points[from]).squaredNorm()) {
+          best = i;
+        }
+      }
+      return best;
+    };
+    const size_t start = ends[key(l.points.front())] > 1 ? 0 : farthest_from(0);
+    const size_t tip = farthest_from(start);
+    for (size_t i = tip; i != start; i = (i + 1) % n) {
+      drop.push_back({l.points[i], l.points[(i + 1) % n]});
+    }
+  }
+  // Bubbles: two chains between the same two vertices, side by side; the
+  // longer goes.
+  std::map<std::pair<Key, Key>, const Polyline*> between;
+  for (const Polyline& l : *lines) {
+    if (l.closed || l.points.size() < 2) continue;
+    Key a = key(l.points.front()), b = key(l.points.back());
+    if (a == b) continue;
+    if (b < a) std::swap(a, b);
+    auto [it, inserted] = between.emplace(std::make_pair(a, b), &l);
+    if (inserted) continue;
+    const Polyline* other = it->second;
+    std::vector<Vec2> ring = l.points;
+    const bool same_way = key(other->points.front()) == key(l.points.front());
+    if (same_way) {
+      ring.insert(ring.end(), other->points.rbegin() + 1, other->points.rend() - 1);
+    } else {
+      ring.insert(ring.end(), other->points.begin() + 1, other->points.end() - 1);
+    }
+    if (width(ring) > max_width_px) continue;
+    const bool shorter = PathLength(l) < PathLength(*other);
+    const Polyline* loser = shorter ? other : &l;
+    for (size_t i = 0; i + 1 < loser->points.size(); ++i) {
+      drop.push_back({loser->points[i], loser->points[i + 1]});
+    }
+    if (shorter) it->second = &l;
+  }
+  if (drop.empty()) return 0;
+  std::map<Key, VertexHandle> handle;
+  const Delaunay& dt = process->triangulation();
+  for (auto v = dt.finite_vertices_begin(); v != dt.finite_vertices_end(); ++v) {
+    handle[Key(v->point().x(), v->point().y())] = v;
+  }
+  std::vector<std::pair<VertexHandle, VertexHandle>> edges;
+  for (const auto& [p, q] : drop) edges.push_back({handle.at(key(p)), handle.at(key(q))});
+  process->SetEdgeMarks(edges, 0);
+  *lines = ChainActiveEdges(*process);
+  return static_cast<int>(edges.size());
+}
+
 StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOptions& options,
                                          ParallelExecutor& executor,
                                          const TemperingCallback& callback,
@@ -393,6 +492,14 @@ StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOpti
     out.num_dropped_edges = static_cast<int>(drop.size());
   }
   out.lines = ChainActiveEdges(process);
+  if (options.model.max_loop_width_px > 0) {
+    for (int pass = 0; pass < 3; ++pass) {
+      const int dropped =
+          CollapseThinLoops(options.model.max_loop_width_px, &process, &out.lines);
+      if (dropped == 0) break;
+      out.num_dropped_edges += dropped;
+    }
+  }
   if (options.model.extend_free_ends) energy->ExtendFreeEnds(&out.lines);
   out.num_points = process.num_points();
   out.num_active_edges = static_cast<int>(best.edges.size()) - out.num_dropped_edges;

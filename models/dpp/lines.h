@@ -83,6 +83,15 @@ struct LineNetworkOptions {
   // goes on (at most b). Eq. 6.9 averages over an edge, so nothing in U
   // pays for covering the last pixels of a line: ends stop short of it.
   bool extend_free_ends = true;
+  // Collapse in the output the loops that enclose nothing: those of mean
+  // width (2·area / perimeter) at most this (px), and pairs of chains
+  // between the same two vertices that close such a loop; 0 keeps them.
+  // The sample ends most strokes with a chain that goes out along the
+  // stroke and back beside itself (two vertices < 1 px apart near the tip),
+  // and doubles some short stretches: each is a spurious junction and, in
+  // `dpp sketch`, a curve of its own. A loop keeps its way out, a pair its
+  // shorter chain.
+  double max_loop_width_px = 1;
   // The process: poisson (λ of eq. 6.5), relocation radius, point cap.
   ProcessOptions process;
 
@@ -154,6 +163,12 @@ StatusOr<LineNetwork> ExtractLineNetwork(const cv::Mat& image, const LineRunOpti
 // between vertices whose number of active edges is not 2; closed loops
 // come out closed. Deterministic (ordered by vertex ids).
 std::vector<Polyline> ChainActiveEdges(const DelaunayProcess& process);
+
+// LineNetworkOptions::max_loop_width_px on `lines` (ChainActiveEdges of
+// `process`): unmarks the edges that go in `process` and chains again;
+// returns the number of edges unmarked.
+int CollapseThinLoops(double max_width_px, DelaunayProcess* process,
+                      std::vector<Polyline>* lines);
 
 // Per-pixel birth weights: `magnitude` (CV_32F) blurred a little, plus a
 // floor of 10 % of its mean, so that every pixel stays reachable.
