@@ -3,6 +3,8 @@
 #include "scheduler/dpp_lines_command.h"
 
 #include <cstdio>
+#include <optional>
+#include <string>
 
 #include "io/image.h"
 #include "io/svg.h"
@@ -27,6 +29,10 @@ class DppLinesCommand final : public Command {
     flags.AddDouble("band", &options_.run.model.band_px,
                     "the widest line half-width in px looked for", Bounds::Closed(0.5, 256),
                     "LineNetworkOptions.band_px");
+    flags.AddString("polarity", &polarity_,
+                    "the lines looked for: dark, light, either (default), or auto (the "
+                    "opposite of the image's median grey); one polarity keeps the gaps between "
+                    "wide lines (with a larger --band) from reading as lines");
     flags.AddDouble("min-edge-px", &options_.run.model.length_b_px,
                     "edges shorter than about half this length in px pay the short-edge prior: "
                     "lower follows tighter curves and keeps shorter branches, higher ignores "
@@ -40,14 +46,26 @@ class DppLinesCommand final : public Command {
                  "images wider or taller than this (px) run in tiles of about this side, "
                  "concurrently, their lines joined across tile borders; --proposals is per tile",
                  Bounds::Closed(64, 65535), "TileOptions.tile_px");
+    flags.AddInt("coarse", &options_.coarse_factor,
+                 "0: one pass; F >= 2: passes at 1/2, 1/4, ... 1/F of the size find lines "
+                 "wider than --band (best with --polarity auto, light or dark), added where the "
+                 "finer passes found none",
+                 Bounds::Closed(0, 64), "TiledLineOptions.coarse_factor");
     flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px",
                     Bounds::OpenClosed(0, 1000));
   }
-  Status CheckOptions() const override { return options_.Check(); }
+  Status CheckOptions() const override {
+    if (!ParsePolarity().has_value()) {
+      return InvalidArgument("option --polarity expects dark, light, either or auto, got '" +
+                             polarity_ + "'");
+    }
+    return options_.Check();
+  }
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
     StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     TiledLineOptions o = options_;
+    o.run.model.polarity = *ParsePolarity();
     o.run.anneal.seed = ctx.seed;
     o.run.anneal.image_id = ctx.image_id;
     JobMonitor* monitor = ctx.monitor;
@@ -95,13 +113,24 @@ class DppLinesCommand final : public Command {
         {"points", network.num_points},
         {"length_px", length},
         {"alpha", o.run.model.alpha},
+        {"polarity", polarity_},
         {"tiles", tiled->num_tiles},
         {"joins", tiled->num_joins},
+        {"coarse_lines", tiled->num_coarse_lines},
         {"run", RunReport(summary)}};
   }
 
  private:
+  std::optional<dpp::LinePolarity> ParsePolarity() const {
+    if (polarity_ == "either") return dpp::LinePolarity::kEither;
+    if (polarity_ == "dark") return dpp::LinePolarity::kDark;
+    if (polarity_ == "light") return dpp::LinePolarity::kLight;
+    if (polarity_ == "auto") return dpp::LinePolarity::kAuto;
+    return std::nullopt;
+  }
+
   TiledLineOptions options_;
+  std::string polarity_ = "either";
   double stroke_width_ = 1.5;
 };
 

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <string>
 #include <tuple>
+
+#include <opencv2/imgproc.hpp>
 
 namespace parsimony::scheduler {
 
@@ -15,6 +18,11 @@ Status TiledLineOptions::Check() const {
   if (!(join_px > 0)) {
     return InvalidArgument("TiledLineOptions.join_px = " + std::to_string(join_px) +
                            " must be > 0");
+  }
+  if (coarse_factor < 0 || coarse_factor > 64 || !(coarse_min_distance_px >= 0) ||
+      !(coarse_min_length_px >= 0)) {
+    return InvalidArgument("TiledLineOptions.coarse_factor = " + std::to_string(coarse_factor) +
+                           " must be in [0, 64], the coarse distances >= 0");
   }
   return Status::Ok();
 }
@@ -182,12 +190,12 @@ std::vector<Polyline> JoinEnds(std::vector<Polyline> lines, double join_px,
   return out;
 }
 
-StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLineOptions& options,
+namespace {
+
+StatusOr<TiledLineNetwork> ExtractAtOneScale(const cv::Mat& image, const TiledLineOptions& options,
                                              ParallelExecutor& executor,
                                              const TemperingCallback& callback,
                                              RunSummary* summary) {
-  PARSIMONY_RETURN_IF_ERROR(options.Check());
-  PARSIMONY_RETURN_IF_ERROR(dpp::CheckModelImage(image, "dpp lines", 8));
   const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, options.tiles);
   const TemperingCallback go_on = [&](const TemperingProgress&) {
     return !(options.should_stop && options.should_stop());
@@ -204,10 +212,14 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
     out.network = std::move(n).value();
     return out;
   }
+  // Decided once on the whole image: a tile all background or all leaf
+  // would decide otherwise than its neighbours.
+  const dpp::LinePolarity polarity = dpp::ResolvePolarity(options.run.model.polarity, image);
   SerialExecutor serial;
   StatusOr<std::vector<dpp::LineNetwork>> parts = RunTiles<dpp::LineNetwork>(
       tiles, executor, [&](const Tile& t) -> StatusOr<dpp::LineNetwork> {
         dpp::LineRunOptions o = options.run;
+        o.model.polarity = polarity;
         o.anneal.image_id = TileImageId(options.run.anneal.image_id, 0, t.index);
         return dpp::ExtractLineNetwork(image(t.padded), o, serial, go_on);
       });
@@ -248,6 +260,122 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
   for (const Polyline& l : out.network.lines) {
     const int n = static_cast<int>(l.points.size());
     out.network.num_active_edges += l.closed ? n : std::max(0, n - 1);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<Polyline> LinesAwayFrom(const std::vector<Polyline>& candidates,
+                                    const std::vector<Polyline>& found, cv::Size size,
+                                    double min_distance_px, double min_length_px) {
+  cv::Mat mask(size, CV_8U, cv::Scalar(255));
+  for (const Polyline& l : found) {
+    std::vector<cv::Point> pts;
+    for (const Vec2& p : l.points) pts.emplace_back(cvRound(p.x()), cvRound(p.y()));
+    cv::polylines(mask, pts, l.closed, cv::Scalar(0), 1, cv::LINE_8);
+  }
+  cv::Mat distance, labels;
+  cv::distanceTransform(mask, distance, labels, cv::DIST_L2, cv::DIST_MASK_5,
+                        cv::DIST_LABEL_PIXEL);
+  // The found pixel each label stands for.
+  std::vector<cv::Point> labelled(1);
+  for (int y = 0; y < size.height; ++y) {
+    for (int x = 0; x < size.width; ++x) {
+      if (mask.at<uint8_t>(y, x) != 0) continue;
+      const int label = labels.at<int>(y, x);
+      if (label >= static_cast<int>(labelled.size())) labelled.resize(label + 1);
+      labelled[label] = cv::Point(x, y);
+    }
+  }
+  auto pixel = [&](const Vec2& p) {
+    return cv::Point(std::clamp(cvRound(p.x()), 0, size.width - 1),
+                     std::clamp(cvRound(p.y()), 0, size.height - 1));
+  };
+  auto far = [&](const Vec2& p) { return distance.at<float>(pixel(p)) > min_distance_px; };
+  // A run that stops because it came near a found line is carried on to
+  // that line, so that a wide line meets the network where a finer line
+  // joins it instead of stopping a few px short.
+  const double reach = 2 * min_distance_px + 1;
+  auto attach = [&](const Vec2& end) -> std::optional<Vec2> {
+    if (found.empty()) return std::nullopt;
+    const cv::Point at = pixel(end);
+    if (distance.at<float>(at) > reach) return std::nullopt;
+    const cv::Point q = labelled[labels.at<int>(at)];
+    return Vec2(q.x, q.y);
+  };
+  std::vector<Polyline> out;
+  Polyline run;
+  double run_length = 0;
+  auto flush = [&] {
+    if (run.points.size() >= 2 && run_length >= min_length_px) {
+      if (auto q = attach(run.points.front())) run.points.insert(run.points.begin(), *q);
+      if (auto q = attach(run.points.back())) run.points.push_back(*q);
+      out.push_back(run);
+    }
+    run.points.clear();
+    run_length = 0;
+  };
+  for (const Polyline& l : candidates) {
+    const size_t n = l.points.size();
+    for (size_t i = 0; i + 1 < n + (l.closed ? 1 : 0); ++i) {
+      const Vec2 a = l.points[i], b = l.points[(i + 1) % n];
+      const double length = (b - a).norm();
+      const int steps = std::max(1, static_cast<int>(std::ceil(length)));
+      // Samples every pixel; a run keeps the candidate's own vertices and
+      // the samples where it starts and stops.
+      for (int k = i == 0 ? 0 : 1; k <= steps; ++k) {
+        const Vec2 p = a + (b - a) * (double(k) / steps);
+        if (!far(p)) {
+          flush();
+          continue;
+        }
+        if (!run.points.empty()) run_length += (p - run.points.back()).norm();
+        if (run.points.empty() || k == steps || !far(a + (b - a) * (double(k + 1) / steps))) {
+          run.points.push_back(p);
+        }
+      }
+    }
+    flush();
+  }
+  return out;
+}
+
+StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLineOptions& options,
+                                             ParallelExecutor& executor,
+                                             const TemperingCallback& callback,
+                                             RunSummary* summary) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(dpp::CheckModelImage(image, "dpp lines", 8));
+  StatusOr<TiledLineNetwork> fine = ExtractAtOneScale(image, options, executor, callback, summary);
+  if (!fine.ok() || options.coarse_factor < 2) return fine;
+  TiledLineNetwork out = std::move(fine).value();
+  // Lines wider than the band: found at 1/2, 1/4, ... of the size, where
+  // they are thin, and kept where the finer passes found nothing near. One
+  // factor is not enough: at 1/4 a 13 px stroke is placed within ±4 px, at
+  // 1/2 a 17 px one is still wider than the band.
+  TiledLineOptions co = options;
+  co.run.model.polarity = dpp::ResolvePolarity(options.run.model.polarity, image);
+  for (int f = 2, level = 1; f <= options.coarse_factor; f *= 2, ++level) {
+    cv::Mat coarse;
+    cv::resize(image, coarse, cv::Size(std::max(8, image.cols / f), std::max(8, image.rows / f)),
+               0, 0, cv::INTER_AREA);
+    co.run.anneal.image_id = TileImageId(options.run.anneal.image_id, level, 0);
+    StatusOr<TiledLineNetwork> wide = ExtractAtOneScale(coarse, co, executor, {}, nullptr);
+    if (!wide.ok()) return wide.status();
+    const double sx = double(image.cols) / coarse.cols, sy = double(image.rows) / coarse.rows;
+    for (Polyline& l : wide->network.lines) {
+      // Pixel centres: coarse pixel i covers fine pixels [i·s, (i + 1)·s).
+      for (Vec2& p : l.points) p = Vec2((p.x() + 0.5) * sx - 0.5, (p.y() + 0.5) * sy - 0.5);
+    }
+    const std::vector<Polyline> added =
+        LinesAwayFrom(wide->network.lines, out.network.lines, image.size(),
+                      options.coarse_min_distance_px, options.coarse_min_length_px);
+    for (const Polyline& l : added) {
+      out.network.num_active_edges += static_cast<int>(l.points.size()) - 1;
+      out.network.lines.push_back(l);
+    }
+    out.num_coarse_lines += static_cast<int>(added.size());
   }
   return out;
 }

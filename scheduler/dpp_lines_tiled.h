@@ -33,6 +33,14 @@ struct TiledLineOptions {
   // other, but one may stop a few px short of it (at 4 px, 3 of 17
   // crossings of a generated vessel tree stayed apart at 4.2-5 px).
   double join_px = 6;
+  // >= 2: further passes on the image shrunk by 2, 4, ... up to this
+  // factor find lines wider than the band (a leaf's midrib, 13-17 px
+  // against --band 3); their lines are added where they run farther than
+  // `coarse_min_distance_px` from every line of the finer passes, over at
+  // least `coarse_min_length_px`. 0 or 1: one pass.
+  int coarse_factor = 0;
+  double coarse_min_distance_px = 5;
+  double coarse_min_length_px = 30;
   // Asked between rounds from the tiles' threads (so it must be
   // thread-safe); true stops every tile's run with its best state so far.
   std::function<bool()> should_stop;
@@ -44,6 +52,7 @@ struct TiledLineNetwork {
   models::dpp::LineNetwork network;
   int num_tiles = 1;
   int num_joins = 0;  // line ends joined across tile borders
+  int num_coarse_lines = 0;  // lines added by the coarse pass
 };
 
 // The line network of `image`; `executor` runs the tiles (each tile's
@@ -54,6 +63,13 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
                                              ParallelExecutor& executor,
                                              const TemperingCallback& callback = {},
                                              RunSummary* summary = nullptr);
+
+// The parts of `candidates` farther than `min_distance_px` from every line
+// of `found` (within an image of `size`), each at least `min_length_px`
+// long.
+std::vector<Polyline> LinesAwayFrom(const std::vector<Polyline>& candidates,
+                                    const std::vector<Polyline>& found, cv::Size size,
+                                    double min_distance_px, double min_length_px);
 
 // The parts of `line` inside `rect` (x in [x0, x1], y in [y0, y1]), each
 // an open polyline; a closed line is opened where it leaves the rectangle.

@@ -82,6 +82,7 @@ float Bilinear(const cv::Mat& m, double x, double y) {
 LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
     : options_(options) {
   cv::Mat gray = Gray32(image);
+  const LinePolarity polarity = ResolvePolarity(options.polarity, image);
   if (options.smoothing_px > 0) cv::GaussianBlur(gray, gray, cv::Size(), options.smoothing_px);
   cv::Mat gx, gy;
   // Sobel / 8: the derivative per pixel.
@@ -144,8 +145,8 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
       cv::Mat dark, light;
       cv::max(plus_out, minus_in, dark);   // dark line: ∇I·n > 0 beyond +s, < 0 beyond −s
       cv::max(plus_in, minus_out, light);  // light line: the reverse
-      cv::min(best, dark, best);
-      cv::min(best, light, best);
+      if (polarity != LinePolarity::kLight) cv::min(best, dark, best);
+      if (polarity != LinePolarity::kDark) cv::min(best, light, best);
     }
     summand_[o] = best;
   }
@@ -153,6 +154,23 @@ LineEnergy::LineEnergy(const cv::Mat& image, const LineNetworkOptions& options)
   cv::Mat lowest = summand_[0].clone();
   for (int o = 1; o < kOrientations; ++o) cv::min(lowest, summand_[o], lowest);
   line_strength_ = 1 - lowest;
+}
+
+LinePolarity ResolvePolarity(LinePolarity polarity, const cv::Mat& image) {
+  if (polarity != LinePolarity::kAuto) return polarity;
+  cv::Mat gray = image;
+  if (image.channels() == 3) cv::cvtColor(image, gray, cv::COLOR_BGR2GRAY);
+  // The median of a 256-bin histogram.
+  int hist[256] = {0};
+  for (int y = 0; y < gray.rows; ++y) {
+    const uint8_t* row = gray.ptr<uint8_t>(y);
+    for (int x = 0; x < gray.cols; ++x) ++hist[row[x]];
+  }
+  const int64_t half = static_cast<int64_t>(gray.total()) / 2;
+  int64_t seen = 0;
+  int median = 0;
+  while (median < 255 && (seen += hist[median]) <= half) ++median;
+  return median >= 128 ? LinePolarity::kDark : LinePolarity::kLight;
 }
 
 double LineEnergy::DataTerm(const Vec2& p, const Vec2& q) const {

@@ -44,6 +44,12 @@
 
 namespace parsimony::models::dpp {
 
+// Which lines the data term looks for: darker than their surroundings (ink
+// on paper), lighter (veins lit from behind, cracks in a negative), or
+// either, the better of the two at each place and width. `kAuto` is
+// resolved on the whole image by ResolvePolarity before a run.
+enum class LinePolarity { kEither, kDark, kLight, kAuto };
+
 struct LineNetworkOptions {
   // α of eq. 6.8, in (0, 1): higher gives fewer, longer, smoother lines.
   double alpha = 0.25;
@@ -71,6 +77,11 @@ struct LineNetworkOptions {
   // The widest line half-width (px) looked for (see "the pixels covered
   // by e" above); >= 0.5.
   double band_px = 3;
+  // Either polarity finds thin lines of both kinds; one polarity keeps the
+  // gaps between light lines (or dark ones) from reading as lines of the
+  // other kind, which at a wide --band they do: the dark cells between the
+  // veins of a leaf are 10-16 px wide, the width of its midrib.
+  LinePolarity polarity = LinePolarity::kEither;
   // Gradients are divided by this percentile of their magnitudes, so that
   // µ means the same on faint and on contrasted images; in (0, 100].
   double gradient_percentile = 99.9;
@@ -169,6 +180,10 @@ std::vector<Polyline> ChainActiveEdges(const DelaunayProcess& process);
 // returns the number of edges unmarked.
 int CollapseThinLoops(double max_width_px, DelaunayProcess* process,
                       std::vector<Polyline>* lines);
+
+// kAuto: lines are the opposite of the image's median grey (dark lines on
+// a light background, light on dark); any other value is returned as it is.
+LinePolarity ResolvePolarity(LinePolarity polarity, const cv::Mat& image);
 
 // Per-pixel birth weights: `magnitude` (CV_32F) blurred a little, plus a
 // floor of 10 % of its mean, so that every pixel stays reachable.

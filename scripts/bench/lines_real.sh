@@ -104,14 +104,22 @@ if [ -f "$LEAF/vein_Zelkova_serrata_0.png" ]; then
   echo
   echo "| leaf | tool | tiles | seconds | peak RSS MB | polylines | vertices | precision 3 px | recall 3 px |"
   echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
-  start=$(date +%s.%N)
-  /usr/bin/time -f "%M" -o "$OUT/leaf.rss" \
-    $BIN dpp lines "$LEAF/vein_Zelkova_serrata_0.png" -o "$OUT/leaf.svg" --threads 2 --quiet \
-    --report "$OUT/leaf.json"
-  end=$(date +%s.%N)
-  leaf_row "dpp lines, 2 threads" "$(seconds "$start" "$end")" "$OUT/leaf.rss" \
-    "$(field "$OUT/leaf.json" tiles)" "$(field "$OUT/leaf.json" polylines)" "$OUT/leaf.svg" \
-    "$OUT/leaf_overlay.png"
+  # Defaults, then the options for light veins of many widths: one
+  # polarity (auto: light here) and coarse passes at 1/2 and 1/4 for the
+  # midrib, wider than --band 3.
+  for variant in default wide; do
+    flags=""
+    [ "$variant" = wide ] && flags="--polarity auto --coarse 4"
+    start=$(date +%s.%N)
+    /usr/bin/time -f "%M" -o "$OUT/leaf_$variant.rss" \
+      $BIN dpp lines "$LEAF/vein_Zelkova_serrata_0.png" -o "$OUT/leaf_$variant.svg" --threads 2 \
+      --quiet --report "$OUT/leaf_$variant.json" $flags
+    end=$(date +%s.%N)
+    leaf_row "dpp lines ${flags:-(defaults)}, 2 threads" "$(seconds "$start" "$end")" \
+      "$OUT/leaf_$variant.rss" "$(field "$OUT/leaf_$variant.json" tiles)" \
+      "$(field "$OUT/leaf_$variant.json" polylines)" "$OUT/leaf_$variant.svg" \
+      "$OUT/leaf_${variant}_overlay.png"
+  done
   start=$(date +%s.%N)
   /usr/bin/time -f "%M" -o "$OUT/leaf_skeleton.rss" \
     $PY $PEER "$LEAF/vein_Zelkova_serrata_0.png" "$OUT/leaf_skeleton.svg" > "$OUT/leaf_skeleton.json"

@@ -6,10 +6,15 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
+#include "engine/rng.h"
 #include "scheduler/parallel.h"
 #include "tests/support/networks.h"
 
@@ -129,6 +134,86 @@ TEST(TiledLinesTest, ScoresLikeUntiledWithLinesJoinedForAnyThreadCount) {
       EXPECT_EQ(p[k].y(), q[k].y());
     }
   }
+}
+
+// Light veins on black, as a leaf lit from behind: a 13 px midrib (wider
+// than the default band of half-widths up to 3 px) and thin veins leaving it
+// at varied angles and widths. The full-size pass follows the thin veins;
+// the midrib needs the coarse pass.
+TEST(CoarsePassTest, FindsAStrokeWiderThanTheBandWithoutDoublingTheThinOnes) {
+  for (const uint64_t seed : {1, 2}) {
+    cv::Mat image(512, 512, CV_8UC3, cv::Scalar(0, 0, 0));
+    Rng rng(seed);
+    const double y0 = 150 + 60 * rng.Uniform(), y1 = 320 + 60 * rng.Uniform();
+    const Polyline midrib{{Vec2(30, y0), Vec2(480, y1)}, false};
+    std::vector<Polyline> thin;
+    // Veins leave at 35-70 degrees from the midrib, on alternate sides.
+    const Vec2 along = (midrib.points[1] - midrib.points[0]).normalized();
+    const double heading = std::atan2(along.y(), along.x());
+    for (int k = 0; k < 6; ++k) {
+      const double t = 0.1 + 0.14 * k + 0.04 * rng.Uniform();
+      const Vec2 start = midrib.points[0] + t * (midrib.points[1] - midrib.points[0]);
+      const double turn = (0.6 + 0.6 * rng.Uniform()) * (k % 2 ? 1 : -1);
+      const double length = 100 + 50 * rng.Uniform();
+      const Vec2 end =
+          start + length * Vec2(std::cos(heading + turn), std::sin(heading + turn));
+      thin.push_back(Polyline{{start, end}, false});
+    }
+    auto draw = [&](const Polyline& l, int width) {
+      cv::line(image, cv::Point2d(l.points[0].x(), l.points[0].y()),
+               cv::Point2d(l.points[1].x(), l.points[1].y()), cv::Scalar(235, 235, 235), width,
+               cv::LINE_AA);
+    };
+    for (size_t k = 0; k < thin.size(); ++k) draw(thin[k], 2 + static_cast<int>(k % 3));
+    draw(midrib, 13);
+    // Thin veins are seen from outside the midrib only.
+    std::vector<Polyline> thin_truth;
+    for (const Polyline& l : thin) {
+      const Vec2 d = (l.points[1] - l.points[0]).normalized();
+      thin_truth.push_back(Polyline{{l.points[0] + 12 * d, l.points[1]}, false});
+    }
+    std::vector<Polyline> all_truth = thin_truth;
+    all_truth.push_back(midrib);
+    TiledLineOptions o;
+    o.run.model.polarity = models::dpp::LinePolarity::kAuto;
+    SerialExecutor serial;
+    StatusOr<TiledLineNetwork> one_pass = ExtractLinesTiled(image, o, serial);
+    o.coarse_factor = 2;
+    StatusOr<TiledLineNetwork> two_pass = ExtractLinesTiled(image, o, serial);
+    ASSERT_TRUE(one_pass.ok() && two_pass.ok());
+    auto score = [&](const std::vector<Polyline>& truth, const TiledLineNetwork& n) {
+      return parsimony::testing::ScoreLines(truth, n.network.lines, 3.0, 512, 512);
+    };
+    const auto midrib_one = score({midrib}, *one_pass), midrib_two = score({midrib}, *two_pass);
+    const auto all_two = score(all_truth, *two_pass), thin_two = score(thin_truth, *two_pass);
+    std::printf("seed %d: midrib recall %.3f one pass, %.3f two passes (%d coarse lines); two "
+                "passes: P %.3f R %.3f, thin veins R %.3f\n",
+                static_cast<int>(seed), midrib_one.recall, midrib_two.recall,
+                two_pass->num_coarse_lines, all_two.precision, all_two.recall, thin_two.recall);
+    if (const char* dir = std::getenv("PARSIMONY_TEST_DUMP")) {
+      cv::Mat overlay = image * 0.5;
+      for (const Polyline& l : two_pass->network.lines) {
+        for (size_t i = 0; i + 1 < l.points.size(); ++i) {
+          cv::line(overlay, cv::Point2d(l.points[i].x(), l.points[i].y()),
+                   cv::Point2d(l.points[i + 1].x(), l.points[i + 1].y()), cv::Scalar(0, 0, 255), 1);
+        }
+      }
+      cv::imwrite(std::string(dir) + "/coarse_" + std::to_string(seed) + ".png", overlay);
+    }
+    EXPECT_LT(midrib_one.recall, 0.5) << "the test needs a stroke the band misses";
+    EXPECT_GE(midrib_two.recall, 0.85);
+    EXPECT_GE(all_two.precision, 0.9);
+    EXPECT_GE(thin_two.recall, 0.85);
+  }
+}
+
+TEST(ResolvePolarityTest, LinesAreTheOppositeOfTheMedianGrey) {
+  using models::dpp::LinePolarity;
+  using models::dpp::ResolvePolarity;
+  const cv::Mat paper(64, 64, CV_8UC1, cv::Scalar(240)), night(64, 64, CV_8UC3, cv::Scalar(20));
+  EXPECT_EQ(ResolvePolarity(LinePolarity::kAuto, paper), LinePolarity::kDark);
+  EXPECT_EQ(ResolvePolarity(LinePolarity::kAuto, night), LinePolarity::kLight);
+  EXPECT_EQ(ResolvePolarity(LinePolarity::kEither, night), LinePolarity::kEither);
 }
 
 }  // namespace
