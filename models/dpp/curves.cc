@@ -167,8 +167,7 @@ class CurveModel {
     if (u < 0.3) return ProposeMerge(rng);
     if (u < 0.6) return ProposeSplit(rng);
     if (u < 0.8) return ProposeReconnect(rng);
-    if (u < 0.9) return ProposeExtend(rng);
-    return ProposeRetract(rng);
+    return ProposeEndMove(rng, /*extend=*/u < 0.9);
   }
   void Accept() {}
   void Reject() {
@@ -469,36 +468,25 @@ class CurveModel {
     p.delta_energy = after - before;
     return p;
   }
-  Proposal ProposeExtend(Rng& rng) {
-    const std::vector<EndSite> sites = ExtendSites();
-    if (sites.empty()) return Infeasible(3);
+  Proposal ProposeEndMove(Rng& rng, bool extend) {
+    const int move = extend ? 3 : 4;
+    const std::vector<EndSite> sites = extend ? ExtendSites() : RetractSites();
+    if (sites.empty()) return Infeasible(move);
     const EndSite site = sites[rng.UniformInt(uint64_t(sites.size()))];
     std::vector<int> path = curves_.at(site.id).path;
-    if (site.back) {
+    if (extend && site.back) {
       path.push_back(site.to);
-    } else {
+    } else if (extend) {
       path.insert(path.begin(), site.to);
-    }
-    Proposal p = ReplaceCurve(site.id, std::move(path));
-    p.move = 3;
-    p.log_proposal_ratio =
-        std::log(double(sites.size())) - std::log(double(RetractSites().size()));
-    return p;
-  }
-  Proposal ProposeRetract(Rng& rng) {
-    const std::vector<EndSite> sites = RetractSites();
-    if (sites.empty()) return Infeasible(4);
-    const EndSite site = sites[rng.UniformInt(uint64_t(sites.size()))];
-    std::vector<int> path = curves_.at(site.id).path;
-    if (site.back) {
+    } else if (site.back) {
       path.pop_back();
     } else {
       path.erase(path.begin());
     }
     Proposal p = ReplaceCurve(site.id, std::move(path));
-    p.move = 4;
-    p.log_proposal_ratio =
-        std::log(double(sites.size())) - std::log(double(ExtendSites().size()));
+    p.move = move;
+    const size_t reverse = extend ? RetractSites().size() : ExtendSites().size();
+    p.log_proposal_ratio = std::log(double(sites.size())) - std::log(double(reverse));
     return p;
   }
   static Proposal Infeasible(int move) {

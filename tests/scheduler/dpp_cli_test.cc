@@ -245,6 +245,19 @@ TEST(DppContourCliTest, BadAlphaIsAUsageErrorNamingTheOption) {
   EXPECT_NE(o.err.find("--alpha"), std::string::npos) << o.err;
 }
 
+TEST(DppLinesCliTest, BadPolarityOrCoarseFactorIsAUsageErrorNamingTheOption) {
+  TempDir dir;
+  const std::string in = dir.File("in.png");
+  cv::imwrite(in, cv::Mat(64, 64, CV_8UC1, cv::Scalar(255)));
+  for (const std::string bad : {"--polarity purple", "--coarse 100", "--coarse -1"}) {
+    const Outcome o = RunParsimony("dpp lines " + in + " -o " + dir.File("out.svg") + " " + bad);
+    EXPECT_EQ(o.code, 2) << bad;
+    EXPECT_EQ(Lines(o.err), 1) << bad << ": " << o.err;
+    EXPECT_NE(o.err.find(bad.substr(0, bad.find(' '))), std::string::npos) << o.err;
+    EXPECT_FALSE(fs::exists(dir.File("out.svg"))) << bad;
+  }
+}
+
 TEST(DppContourCliTest, BadScribblesFailWithOneLineThatSaysWhatToDo) {
   TempDir dir;
   const ContourFiles f = WriteContourScene(dir);
