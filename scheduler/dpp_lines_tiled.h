@@ -52,7 +52,7 @@ struct TiledLineNetwork {
   models::dpp::LineNetwork network;
   int num_tiles = 1;
   int num_joins = 0;  // line ends joined across tile borders
-  int num_coarse_lines = 0;  // lines added by the coarse pass
+  int num_coarse_lines = 0;  // lines added by the coarse passes
 };
 
 // The line network of `image`; `executor` runs the tiles (each tile's
@@ -66,7 +66,8 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
 
 // The parts of `candidates` farther than `min_distance_px` from every line
 // of `found` (within an image of `size`), each at least `min_length_px`
-// long.
+// long; a part whose end stops within 2·min_distance_px + 1 of a line of
+// `found` is carried on to that line's nearest pixel.
 std::vector<Polyline> LinesAwayFrom(const std::vector<Polyline>& candidates,
                                     const std::vector<Polyline>& found, cv::Size size,
                                     double min_distance_px, double min_length_px);
