@@ -47,9 +47,9 @@ class DppLinesCommand final : public Command {
                  "concurrently, their lines joined across tile borders; --proposals is per tile",
                  Bounds::Closed(64, 65535), "TileOptions.tile_px");
     flags.AddInt("coarse", &options_.coarse_factor,
-                 "0: one pass; F >= 2: passes at 1/2, 1/4, ... 1/F of the size find lines "
-                 "wider than --band (best with --polarity auto, light or dark), added where the "
-                 "finer passes found none",
+                 "0: one pass; F >= 2: passes at 1/F, ... 1/4, 1/2 of the size find lines "
+                 "wider than --band (best with --polarity auto, light or dark), added where "
+                 "nothing was found before",
                  Bounds::Closed(0, 64), "TiledLineOptions.coarse_factor");
     flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px",
                     Bounds::OpenClosed(0, 1000));

@@ -350,13 +350,19 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
   StatusOr<TiledLineNetwork> fine = ExtractAtOneScale(image, options, executor, callback, summary);
   if (!fine.ok() || options.coarse_factor < 2) return fine;
   TiledLineNetwork out = std::move(fine).value();
-  // Lines wider than the band: found at 1/2, 1/4, ... of the size, where
-  // they are thin, and kept where the finer passes found nothing near. One
-  // factor is not enough: at 1/4 a 13 px stroke is placed within ±4 px, at
-  // 1/2 a 17 px one is still wider than the band.
+  // Lines wider than the band: found at 1/F, ..., 1/4, 1/2 of the size,
+  // where they are thin, and kept where the passes before found nothing
+  // near. One factor is not enough: at 1/4 a 13 px stroke is placed within
+  // ±4 px, at 1/2 a 17 px one is still wider than the band. Coarsest
+  // first: the widest lines come whole from the pass that sees them thin,
+  // and the finer passes fill in around them (finest first, the 1/2 pass
+  // left pieces of a leaf's midrib that cut the 1/4 pass's line into
+  // dashes).
   TiledLineOptions co = options;
   co.run.model.polarity = dpp::ResolvePolarity(options.run.model.polarity, image);
-  for (int f = 2, level = 1; f <= options.coarse_factor; f *= 2, ++level) {
+  int top = 2;
+  while (top * 2 <= options.coarse_factor) top *= 2;
+  for (int f = top, level = 1; f >= 2; f /= 2, ++level) {
     cv::Mat coarse;
     cv::resize(image, coarse, cv::Size(std::max(8, image.cols / f), std::max(8, image.rows / f)),
                0, 0, cv::INTER_AREA);

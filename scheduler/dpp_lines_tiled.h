@@ -33,11 +33,11 @@ struct TiledLineOptions {
   // other, but one may stop a few px short of it (at 4 px, 3 of 17
   // crossings of a generated vessel tree stayed apart at 4.2-5 px).
   double join_px = 6;
-  // >= 2: further passes on the image shrunk by 2, 4, ... up to this
-  // factor find lines wider than the band (a leaf's midrib, 13-17 px
-  // against --band 3); their lines are added where they run farther than
-  // `coarse_min_distance_px` from every line of the finer passes, over at
-  // least `coarse_min_length_px`. 0 or 1: one pass.
+  // >= 2: further passes on the image shrunk by this factor (rounded down
+  // to a power of two), ..., 4, 2 find lines wider than the band (a leaf's
+  // midrib, 13-17 px against --band 3); their lines are added where they
+  // run farther than `coarse_min_distance_px` from every line found
+  // before, over at least `coarse_min_length_px`. 0 or 1: one pass.
   int coarse_factor = 0;
   double coarse_min_distance_px = 5;
   double coarse_min_length_px = 30;
