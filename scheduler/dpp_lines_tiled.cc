@@ -272,7 +272,7 @@ std::vector<Polyline> LinesAwayFrom(const std::vector<Polyline>& candidates,
   cv::Mat mask(size, CV_8U, cv::Scalar(255));
   for (const Polyline& l : found) {
     std::vector<cv::Point> pts;
-    for (const Vec2& p : l.points) pts.emplace_back(cvRound(p.x()), cvRound(p.y()));
+    for (const Vec2& p : l.points) pts.emplace_back(cvFloor(p.x()), cvFloor(p.y()));
     cv::polylines(mask, pts, l.closed, cv::Scalar(0), 1, cv::LINE_8);
   }
   cv::Mat distance, labels;
@@ -289,8 +289,9 @@ std::vector<Polyline> LinesAwayFrom(const std::vector<Polyline>& candidates,
     }
   }
   auto pixel = [&](const Vec2& p) {
-    return cv::Point(std::clamp(cvRound(p.x()), 0, size.width - 1),
-                     std::clamp(cvRound(p.y()), 0, size.height - 1));
+    // Pixel (i, j) covers [i, i + 1) x [j, j + 1) (engine/geometry.h).
+    return cv::Point(std::clamp(cvFloor(p.x()), 0, size.width - 1),
+                     std::clamp(cvFloor(p.y()), 0, size.height - 1));
   };
   auto far = [&](const Vec2& p) { return distance.at<float>(pixel(p)) > min_distance_px; };
   // A run that stops because it came near a found line is carried on to
@@ -302,7 +303,7 @@ std::vector<Polyline> LinesAwayFrom(const std::vector<Polyline>& candidates,
     const cv::Point at = pixel(end);
     if (distance.at<float>(at) > reach) return std::nullopt;
     const cv::Point q = labelled[labels.at<int>(at)];
-    return Vec2(q.x, q.y);
+    return Vec2(q.x + 0.5, q.y + 0.5);
   };
   std::vector<Polyline> out;
   Polyline run;
@@ -371,8 +372,8 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
     if (!wide.ok()) return wide.status();
     const double sx = double(image.cols) / coarse.cols, sy = double(image.rows) / coarse.rows;
     for (Polyline& l : wide->network.lines) {
-      // Pixel centres: coarse pixel i covers fine pixels [i·s, (i + 1)·s).
-      for (Vec2& p : l.points) p = Vec2((p.x() + 0.5) * sx - 0.5, (p.y() + 0.5) * sy - 0.5);
+      // Coarse pixel i covers [i, i + 1), fine pixels [i·s, (i + 1)·s).
+      for (Vec2& p : l.points) p = Vec2(p.x() * sx, p.y() * sy);
     }
     const std::vector<Polyline> added =
         LinesAwayFrom(wide->network.lines, out.network.lines, image.size(),
