@@ -83,6 +83,27 @@ void ExtendUnder(cv::Mat& mask, const cv::Mat& labels, const Decomposition& d, i
   }
 }
 
+// The opaque layer's mask grown by `px` into pixels whose own opaque layer
+// is drawn above it. Two opaque layers that abut along an edge both
+// antialias it, and what is under them shows through the seam (a hairline
+// of the background round every shape); with the lower layer tucked under
+// the upper one, the seam shows the lower layer's own colour.
+void TuckUnder(cv::Mat& mask, const cv::Mat& labels, const Decomposition& d, int layer, int px) {
+  if (px <= 0) return;
+  const int pos = d.Position(layer);
+  cv::Mat grown;
+  cv::dilate(mask, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * px + 1, 2 * px + 1}));
+  for (int y = 0; y < mask.rows; ++y) {
+    const int* row = labels.ptr<int>(y);
+    const uint8_t* g = grown.ptr<uint8_t>(y);
+    uint8_t* m = mask.ptr<uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      if (m[x] || !g[x]) continue;
+      if (d.Position(d.stacks[row[x]][0]) > pos) m[x] = 255;
+    }
+  }
+}
+
 LinearGradient GradientOver(const LayerParams& l, const cv::Mat& mask, const Frame& frame,
                             double* min_alpha, double* max_alpha) {
   double lo = 1e300, hi = -1e300;
@@ -115,6 +136,8 @@ Status FinalizeOptions::Check() const {
   std::ostringstream err;
   if (border_radius_px < 0 || border_radius_px > 16) {
     err << "FinalizeOptions.border_radius_px = " << border_radius_px << " must be in [0, 16]";
+  } else if (tuck_under_px < 0 || tuck_under_px > 8) {
+    err << "FinalizeOptions.tuck_under_px = " << tuck_under_px << " must be in [0, 8]";
   } else if (turd_size_px < 0) {
     err << "FinalizeOptions.turd_size_px = " << turd_size_px << " must be >= 0";
   } else if (!(alpha_max >= 0 && alpha_max <= 1.334)) {
@@ -206,6 +229,7 @@ StatusOr<Finalized> FinalizeLayers(const cv::Mat& bgr, const Segmentation& seg,
     cv::Mat mask = LayerMask(out.labels, has);
     layer.opaque = d.layers[l].opaque;
     if (options.extend_under && layer.opaque) ExtendUnder(mask, out.labels, d, l);
+    if (layer.opaque) TuckUnder(mask, out.labels, d, l, options.tuck_under_px);
     layer.area_px = cv::countNonZero(mask);
     if (layer.area_px == 0) continue;
     StatusOr<std::vector<BezierPath>> outline = TraceMask(mask, options);

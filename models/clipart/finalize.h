@@ -21,6 +21,9 @@ namespace parsimony::models::clipart {
 struct FinalizeOptions {
   // Extend opaque layers under the shapes they surround.
   bool extend_under = true;
+  // An opaque layer reaches this far under the opaque layers drawn above
+  // it, so that abutting shapes leave no seam. Range: [0, 8].
+  int tuck_under_px = 1;
   // Border pixels look for a better region this far away (the erosion of
   // the segmentation). Range: [0, 16].
   int border_radius_px = 3;

@@ -791,7 +791,8 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
   for (const Region& region : seg.regions) samples.push_back(&region.samples);
   double best_energy = Energy(d, seg, o).total;
   std::optional<Decomposition> best;
-  constexpr size_t kRefits = 4;
+  constexpr size_t kRefits = 8;
+  constexpr size_t kTrialSamples = 32;
   struct Trial {
     double unfitted;
     Decomposition c;
@@ -838,11 +839,15 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
         if (d.stacks[q][0] == b) continue;
         std::vector<Sample> fit_samples;
         std::vector<Color> background;
+        // A few dozen pixels per region determine the nine parameters; the
+        // trials that look best are refitted on all of them.
         auto add = [&](int r, int base) {
           const std::vector<const LayerParams*> under = {&d.layers[base]};
-          for (const Sample& sample : seg.regions[r].samples) {
-            fit_samples.push_back(sample);
-            background.push_back(Composite(under, sample.q));
+          const std::vector<Sample>& all = seg.regions[r].samples;
+          const size_t stride = std::max<size_t>(1, all.size() / kTrialSamples);
+          for (size_t k = 0; k < all.size(); k += stride) {
+            fit_samples.push_back(all[k]);
+            background.push_back(Composite(under, all[k].q));
           }
         };
         for (int r : alone) add(r, b);
@@ -1029,8 +1034,10 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     t.max_leaves = std::max<int64_t>(
         1, static_cast<int64_t>(std::ceil(options.leaves_per_region * n / num_roots)));
     // The leaf budget alone does not bound the work where siblings are
-    // nearly equal (small regions) and the tree grows wide.
-    t.max_expansions = int64_t{30} * n / num_roots + 100;
+    // nearly equal (small regions) and the tree grows wide. 10 per region:
+    // with the polish after it, 30 gave the same layers on the generated
+    // cliparts and the same SSIM on the emoji, at up to twice the time.
+    t.max_expansions = int64_t{10} * n / num_roots + 100;
     t.seed = SplitMix64(options.seed ^ SplitMix64(0x434c4950ULL + i));  // "CLIP"
     t.should_stop = options.should_stop;
     Search search(t);

@@ -107,10 +107,10 @@ const ClipartSpec kSpecs[10] = {{256, 1, 1}, {288, 2, 1}, {320, 2, 2}, {256, 3, 
                                 {320, 3, 2}, {288, 2, 3}, {384, 4, 1}, {320, 3, 3}, {352, 4, 3}};
 
 // Issue 8 asks: SSIM >= 0.98 on all ten, the exact layer count on 8 of 10,
-// every semi-transparent layer found with its opacity within 0.05. The
-// count is met; SSIM and opacity fall short on two or three (docs/clipart.md
-// says where), and their bounds below are what the method holds today, so
-// that a regression shows. The search must also reach an energy no higher
+// every semi-transparent layer found with its opacity within 0.05. SSIM and
+// count are met; the opacity falls short on three of 19 (docs/clipart.md
+// says where), and its bound below is what the method holds today, so that
+// a regression shows. The search must also reach an energy no higher
 // than the true layers' (on the same segmentation) on 8 of 10: below that,
 // what is lost is the search's, not the energy's.
 TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
@@ -133,10 +133,11 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
     int transparent = 0;
     for (const ClipartLayer& l : r->layers) transparent += !l.opaque;
     std::printf("clipart %d: %zu layers (%d semi-transparent), truth %zu; %d regions, %d "
-                "X-junctions, %lld nodes; SSIM %.4f; %.2f s\n",
+                "X-junctions, %lld nodes; SSIM %.4f; %.2f s (tree %.2f, polish %.2f)\n",
                 i, r->layers.size(), transparent, truth.layers.size(), r->regions, r->xjunctions,
                 static_cast<long long>(r->nodes), ssim,
-                r->segment_seconds + r->search_seconds + r->finalize_seconds);
+                r->segment_seconds + r->search_seconds + r->finalize_seconds, r->tree_seconds,
+                r->merge_seconds);
     {
       StatusOr<Segmentation> seg = Segment(truth.image, o.segmentation, o.seed);
       ASSERT_TRUE(seg.ok());
@@ -195,8 +196,8 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
               "the true layers reached on %d of 10\n",
               ssim_sum / 10, ssim_high, count_equal, transparent_found, transparent_total,
               opacity_close, energy_reached);
-  EXPECT_GE(ssim_sum / 10, 0.985);
-  EXPECT_GE(ssim_high, 8);
+  EXPECT_GE(ssim_sum / 10, 0.99);
+  EXPECT_EQ(ssim_high, 10);
   EXPECT_GE(count_equal, 8);
   EXPECT_EQ(transparent_total, 19);
   EXPECT_EQ(transparent_found, 19);
