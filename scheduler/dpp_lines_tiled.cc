@@ -19,6 +19,10 @@ Status TiledLineOptions::Check() const {
     return InvalidArgument("TiledLineOptions.join_px = " + std::to_string(join_px) +
                            " must be > 0");
   }
+  if (!(coarse_budget > 0 && coarse_budget <= 1)) {
+    return InvalidArgument("TiledLineOptions.coarse_budget = " + std::to_string(coarse_budget) +
+                           " must be in (0, 1]");
+  }
   if (coarse_factor < 0 || coarse_factor > 64 || !(coarse_min_distance_px >= 0) ||
       !(coarse_min_length_px >= 0)) {
     return InvalidArgument("TiledLineOptions.coarse_factor = " + std::to_string(coarse_factor) +
@@ -368,6 +372,12 @@ StatusOr<TiledLineNetwork> ExtractLinesTiled(const cv::Mat& image, const TiledLi
     cv::resize(image, coarse, cv::Size(std::max(8, image.cols / f), std::max(8, image.rows / f)),
                0, 0, cv::INTER_AREA);
     co.run.anneal.image_id = TileImageId(options.run.anneal.image_id, level, 0);
+    // The coarsest pass, which finds the widest lines whole, keeps the full
+    // budget; the finer ones only fill in around it.
+    co.run.anneal.proposals =
+        f == top ? options.run.anneal.proposals
+                 : std::max<int64_t>(1000, static_cast<int64_t>(options.coarse_budget *
+                                                                options.run.anneal.proposals));
     StatusOr<TiledLineNetwork> wide = ExtractAtOneScale(coarse, co, executor, {}, nullptr);
     if (!wide.ok()) return wide.status();
     const double sx = double(image.cols) / coarse.cols, sy = double(image.rows) / coarse.rows;

@@ -41,6 +41,10 @@ struct TiledLineOptions {
   int coarse_factor = 0;
   double coarse_min_distance_px = 5;
   double coarse_min_length_px = 30;
+  // Each coarse pass's tiles run this fraction of `run.anneal.proposals`
+  // (at least 1000). They look for a few wide lines, not for every thin
+  // one. Range: (0, 1].
+  double coarse_budget = 0.5;
   // Asked between rounds from the tiles' threads (so it must be
   // thread-safe); true stops every tile's run with its best state so far.
   std::function<bool()> should_stop;
