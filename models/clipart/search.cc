@@ -1,6 +1,7 @@
 #include "models/clipart/search.h"
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -523,6 +524,50 @@ void DropUnused(Decomposition& d) {
   }
 }
 
+// Every layer's colour and opacity at a region's samples, so that the
+// error of many candidate stacks costs arithmetic only (a layer's gradient
+// evaluation, its orientation's cosine and sine, is most of StackError).
+class SampledLayers {
+ public:
+  SampledLayers(const Decomposition& d, const std::vector<Sample>& samples)
+      : samples_(samples), n_(samples.size()) {
+    rgba_.resize(d.layers.size() * n_);
+    for (size_t l = 0; l < d.layers.size(); ++l) {
+      const LayerParams& layer = d.layers[l];
+      const double c = std::cos(layer.theta()), s = std::sin(layer.theta());
+      for (size_t i = 0; i < n_; ++i) {
+        const double t = c * samples[i].q.x() + s * samples[i].q.y();
+        const Color rgb = layer.ColorAt(t);
+        rgba_[l * n_ + i] = {rgb[0], rgb[1], rgb[2], layer.AlphaAt(t)};
+      }
+    }
+  }
+  // StackError of `stack` (bottom opaque first) at the samples.
+  double Error(const Stack& stack) const {
+    if (n_ == 0) return 0;
+    double e = 0;
+    for (size_t i = 0; i < n_; ++i) {
+      const auto& bottom = rgba_[stack[0] * n_ + i];
+      double r = bottom[0], g = bottom[1], b = bottom[2];
+      for (size_t k = 1; k < stack.size(); ++k) {
+        const auto& p = rgba_[stack[k] * n_ + i];
+        r = p[3] * p[0] + (1 - p[3]) * r;
+        g = p[3] * p[1] + (1 - p[3]) * g;
+        b = p[3] * p[2] + (1 - p[3]) * b;
+      }
+      const Color& want = samples_[i].color;
+      e += (r - want[0]) * (r - want[0]) + (g - want[1]) * (g - want[1]) +
+           (b - want[2]) * (b - want[2]);
+    }
+    return e / n_;
+  }
+
+ private:
+  const std::vector<Sample>& samples_;
+  size_t n_;
+  std::vector<std::array<double, 4>> rgba_;
+};
+
 // One sweep of iterated conditional modes over the regions, largest first:
 // each region takes the stack of existing layers (an opaque base under at
 // most two semi-transparent layers) that lowers U most, counting the layer
@@ -561,13 +606,14 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
     }
     double best_delta = -1e-9;
     Stack best;
+    const SampledLayers sampled(d, region.samples);
     auto consider = [&](const Stack& s) {
       if (s == current) return;
       double weight = freed;
       for (int l : s) {
         if (uses[l] == 1 && InStack(current, l)) weight -= d.layers[l].opaque ? o.beta : 1.0;
       }
-      const double error = StackError(d.Layers(s), region.samples);
+      const double error = sampled.Error(s);
       const double delta = fidelity_per_error * region.area * (error - d.error[r]) -
                            simplicity_per_weight * weight;
       if (delta < best_delta) {
@@ -632,8 +678,9 @@ bool BestStackWithout(const Decomposition& d, const Region& region, bool opaque_
     if (l != without) (d.layers[l].opaque ? bases : semis).push_back(l);
   }
   *best_error = std::numeric_limits<double>::infinity();
+  const SampledLayers sampled(d, region.samples);
   auto consider = [&](const Stack& s) {
-    const double e = StackError(d.Layers(s), region.samples);
+    const double e = sampled.Error(s);
     if (e < *best_error) {
       *best_error = e;
       *best = s;
@@ -682,6 +729,19 @@ bool DeleteLayers(Decomposition& d, const Segmentation& seg, const SearchOptions
     changed = true;
   }
   return changed;
+}
+
+// U as if the layers no stack shows were dropped.
+double EnergyOfUsed(const Decomposition& d, const Segmentation& seg, const SearchOptions& o) {
+  std::vector<bool> used(d.layers.size(), false);
+  for (const Stack& s : d.stacks) {
+    for (int l : s) used[l] = true;
+  }
+  double unused = 0;
+  for (size_t l = 0; l < d.layers.size(); ++l) {
+    if (!used[l]) unused += d.layers[l].opaque ? o.beta : 1.0;
+  }
+  return Energy(d, seg, o).total - o.lambda * unused / std::max(1, d.visited);
 }
 
 // Grows a new opaque layer from one region over its neighbours: the layer
@@ -747,9 +807,7 @@ bool GrowLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& 
             c.stacks[q] = option;
             c.error[q] = StackError(c.Layers(option), seg.regions[q].samples);
             // Layers this region alone showed are gone with its old stack.
-            Decomposition trial_weights = c;
-            DropUnused(trial_weights);
-            const double e = Energy(trial_weights, seg, o).total;
+            const double e = EnergyOfUsed(c, seg, o);
             if (e < best) {
               best = e;
               chosen = option;
