@@ -4,6 +4,7 @@ add_library(parsimony_models STATIC
   clipart/clipart.cc
   clipart/finalize.cc
   clipart/layer.cc
+  clipart/polish.cc
   clipart/search.cc
   clipart/segmentation.cc
   dpp/compression.cc

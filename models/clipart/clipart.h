@@ -9,6 +9,7 @@
 //                        X-junction opacity eq. 5.6-5.8)
 //   4.   search.h        Monte Carlo Tree Search over layer assignments
 //                        (5.2, energy eq. 5.2-5.4)
+//        polish.h        local search from the tree's best leaf
 //   5.   finalize.h      border pixels, layers extended under, potrace
 //                        outlines (5.2.6)
 // Images arrive as cv::Mat, results leave as engine geometry; no files, no

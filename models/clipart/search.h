@@ -97,6 +97,21 @@ struct EnergyTerms {
 // Eq. 5.2 over the visited regions, weighted by their areas.
 EnergyTerms Energy(const Decomposition& d, const Segmentation& seg, const SearchOptions& o);
 
+// Operations on a decomposition that the search and the polish share.
+bool InStack(const std::vector<int>& stack, int layer);
+// A stack is drawable when its bottom layer is opaque and everything above
+// it is semi-transparent and above it in the global order.
+bool Drawable(const Decomposition& d, const std::vector<int>& stack);
+// Region errors (eq. 5.3 per region) from the search or the refit samples,
+// for every visited region whose stack holds one of `layers` (all when
+// empty): the others' stacks did not change.
+void UpdateErrors(Decomposition& d, const Segmentation& seg, bool refit_samples,
+                  const std::vector<int>& layers = {});
+// Removes layer `id` (in no stack any more), renumbering the rest.
+void RemoveLayer(Decomposition& d, int id);
+// Removes the layers no stack shows.
+void DropUnused(Decomposition& d);
+
 struct SearchResult {
   Decomposition best;
   EnergyTerms terms;
