@@ -29,6 +29,42 @@ int FirstSemiTransparent(const Decomposition& d) {
   return at;
 }
 
+// Adds `layer` above every opaque layer and below every semi-transparent
+// one (either kind keeps the opaque-first order); returns its index.
+int AddLayer(Decomposition& d, const LayerParams& layer) {
+  const int id = static_cast<int>(d.layers.size());
+  d.layers.push_back(layer);
+  d.order.insert(d.order.begin() + FirstSemiTransparent(d), id);
+  return id;
+}
+
+// The per-unit prices of eq. 5.2 on a complete decomposition: U changes by
+// fidelity_per_error * area * (change of a region's mean error) and by
+// simplicity_per_weight * (change of the layer weights).
+struct UnitCosts {
+  double fidelity_per_error, simplicity_per_weight;
+};
+UnitCosts Costs(const Decomposition& d, const Segmentation& seg, const SearchOptions& o) {
+  double total_area = 0;
+  for (const Region& r : seg.regions) total_area += r.area;
+  return {(1 - o.lambda) * o.fidelity_scale / total_area, o.lambda / std::max(1, d.visited)};
+}
+
+// Calls `f` on every stack of one of `bases` under at most two of `semis`
+// (in their order), or the bases alone when `opaque_only`.
+template <typename F>
+void ForEachStack(const std::vector<int>& bases, const std::vector<int>& semis, bool opaque_only,
+                  F&& f) {
+  for (int b : bases) {
+    f(Stack{b});
+    if (opaque_only) continue;
+    for (size_t i = 0; i < semis.size(); ++i) {
+      f(Stack{b, semis[i]});
+      for (size_t j = i + 1; j < semis.size(); ++j) f(Stack{b, semis[i], semis[j]});
+    }
+  }
+}
+
 // Every layer's colour and opacity at a region's samples, so that the
 // error of many candidate stacks costs arithmetic only (a layer's gradient
 // evaluation, its orientation's cosine and sine, is most of StackError).
@@ -85,8 +121,6 @@ class SampledLayers {
 bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                     const std::vector<bool>& opaque_only) {
   const int n = static_cast<int>(seg.regions.size());
-  double total_area = 0;
-  for (const Region& r : seg.regions) total_area += r.area;
   std::vector<int> bases, semis;
   for (int l : d.order) (d.layers[l].opaque ? bases : semis).push_back(l);
   std::vector<int> uses(d.layers.size(), 0);
@@ -97,8 +131,7 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
   for (int r = 0; r < n; ++r) regions[r] = r;
   std::stable_sort(regions.begin(), regions.end(),
                    [&](int a, int b) { return seg.regions[a].area > seg.regions[b].area; });
-  const double fidelity_per_error = (1 - o.lambda) * o.fidelity_scale / total_area;
-  const double simplicity_per_weight = o.lambda / std::max(1, d.visited);
+  const auto [fidelity_per_error, simplicity_per_weight] = Costs(d, seg, o);
   bool changed = false;
   for (int r : regions) {
     if (!d.Visited(r)) continue;
@@ -107,7 +140,7 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
     // U saved by leaving the current stack: layers it alone shows.
     double freed = 0;
     for (int l : current) {
-      if (uses[l] == 1) freed += d.layers[l].opaque ? o.beta : 1.0;
+      if (uses[l] == 1) freed += LayerWeight(d.layers[l], o);
     }
     double best_delta = -1e-9;
     Stack best;
@@ -116,7 +149,7 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
       if (s == current) return;
       double weight = freed;
       for (int l : s) {
-        if (uses[l] == 1 && InStack(current, l)) weight -= d.layers[l].opaque ? o.beta : 1.0;
+        if (uses[l] == 1 && InStack(current, l)) weight -= LayerWeight(d.layers[l], o);
       }
       const double error = sampled.Error(s);
       const double delta = fidelity_per_error * region.area * (error - d.error[r]) -
@@ -126,14 +159,7 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
         best = s;
       }
     };
-    for (int b : bases) {
-      consider({b});
-      if (opaque_only[r]) continue;
-      for (size_t i = 0; i < semis.size(); ++i) {
-        consider({b, semis[i]});
-        for (size_t j = i + 1; j < semis.size(); ++j) consider({b, semis[i], semis[j]});
-      }
-    }
+    ForEachStack(bases, semis, opaque_only[r], consider);
     // A layer of its own, under the semi-transparent layers it has or
     // alone: the search may have left no layer that fits it (the merges
     // that follow join new layers that turn out to be one).
@@ -147,16 +173,14 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
       // shows and the new stack leaves out.
       double released = 0;
       for (int l : current) {
-        if (uses[l] == 1 && !InStack(above, l)) released += d.layers[l].opaque ? o.beta : 1.0;
+        if (uses[l] == 1 && !InStack(above, l)) released += LayerWeight(d.layers[l], o);
       }
       const double delta =
           fidelity_per_error * region.area * (StackError(stack, region.samples) - d.error[r]) -
           simplicity_per_weight * (released - o.beta);
       if (delta < best_delta) {
         best_delta = delta;
-        const int id = static_cast<int>(d.layers.size());
-        d.layers.push_back(fresh);
-        d.order.insert(d.order.begin() + FirstSemiTransparent(d), id);
+        const int id = AddLayer(d, fresh);
         bases.push_back(id);
         uses.push_back(0);
         best = Stack{id};
@@ -191,14 +215,7 @@ bool BestStackWithout(const Decomposition& d, const Region& region, bool opaque_
       *best = s;
     }
   };
-  for (int b : bases) {
-    consider({b});
-    if (opaque_only) continue;
-    for (size_t i = 0; i < semis.size(); ++i) {
-      consider({b, semis[i]});
-      for (size_t j = i + 1; j < semis.size(); ++j) consider({b, semis[i], semis[j]});
-    }
-  }
+  ForEachStack(bases, semis, opaque_only, consider);
   return !bases.empty();
 }
 
@@ -208,13 +225,10 @@ bool BestStackWithout(const Decomposition& d, const Region& region, bool opaque_
 // when its last region leaves. Returns whether any layer went.
 bool DeleteLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                   const std::vector<bool>& opaque_only) {
-  double total_area = 0;
-  for (const Region& r : seg.regions) total_area += r.area;
-  const double fidelity_per_error = (1 - o.lambda) * o.fidelity_scale / total_area;
-  const double simplicity_per_weight = o.lambda / std::max(1, d.visited);
+  const auto [fidelity_per_error, simplicity_per_weight] = Costs(d, seg, o);
   bool changed = false;
   for (int x = static_cast<int>(d.layers.size()) - 1; x >= 0; --x) {
-    double delta = -simplicity_per_weight * (d.layers[x].opaque ? o.beta : 1.0);
+    double delta = -simplicity_per_weight * LayerWeight(d.layers[x], o);
     std::vector<std::pair<int, Stack>> moves;
     bool possible = true;
     for (size_t r = 0; r < d.stacks.size() && possible; ++r) {
@@ -244,7 +258,7 @@ double EnergyOfUsed(const Decomposition& d, const Segmentation& seg, const Searc
   }
   double unused = 0;
   for (size_t l = 0; l < d.layers.size(); ++l) {
-    if (!used[l]) unused += d.layers[l].opaque ? o.beta : 1.0;
+    if (!used[l]) unused += LayerWeight(d.layers[l], o);
   }
   return Energy(d, seg, o).total - o.lambda * unused / std::max(1, d.visited);
 }
@@ -272,9 +286,7 @@ bool GrowLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& 
       if (!keep_above && current.size() == 1) continue;
       const Stack above = keep_above ? Stack(current.begin() + 1, current.end()) : Stack{};
       Decomposition c = d;
-      const int id = static_cast<int>(c.layers.size());
-      c.layers.push_back(FitOpaque(seg.regions[r].samples, c.Layers(above)));
-      c.order.insert(c.order.begin() + FirstSemiTransparent(c), id);
+      const int id = AddLayer(c, FitOpaque(seg.regions[r].samples, c.Layers(above)));
       Stack s{id};
       s.insert(s.end(), above.begin(), above.end());
       c.stacks[r] = s;
@@ -418,16 +430,15 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
         const LayerParams fit = FitTransparent(fit_samples, background, o.lm_iterations);
         if (SolidOver(fit, fit_samples)) continue;
         Decomposition c = d;
-        const int id = static_cast<int>(c.layers.size());
-        c.layers.push_back(fit);
-        c.order.insert(c.order.begin() + FirstSemiTransparent(c), id);
+        const int id = AddLayer(c, fit);
         for (int r : domain) {
           Stack st{b, id};
           st.insert(st.end(), c.stacks[r].begin() + 1, c.stacks[r].end());
           c.stacks[r] = st;
         }
         c.stacks[q] = {c.stacks[q][0], id};
-        UpdateErrors(c, seg, /*refit_samples=*/false);
+        // Every region that changed (x's domain and q) now shows the new layer.
+        UpdateErrors(c, seg, /*refit_samples=*/false, {id});
         RemoveLayer(c, static_cast<int>(x));
         DropUnused(c);
         const double unfitted = Energy(c, seg, o).total;
@@ -473,7 +484,8 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
             drawable = Drawable(c, st);
           }
           if (!drawable) continue;
-          UpdateErrors(c, seg, /*refit_samples=*/false);
+          // The regions that changed are those that now show t.
+          UpdateErrors(c, seg, /*refit_samples=*/false, {tl});
           RemoveLayer(c, static_cast<int>(x));
           const double unfitted = Energy(c, seg, o).total;
           trials.push_back({unfitted, std::move(c), tl - (tl > static_cast<int>(x))});

@@ -469,7 +469,7 @@ EnergyTerms Energy(const Decomposition& d, const Segmentation& seg, const Search
     error += seg.regions[r].area * d.error[r];
   }
   double weights = 0;
-  for (const LayerParams& l : d.layers) weights += l.opaque ? o.beta : 1.0;
+  for (const LayerParams& l : d.layers) weights += LayerWeight(l, o);
   EnergyTerms t;
   t.fidelity = area > 0 ? o.fidelity_scale * error / area : 0;
   t.simplicity = d.visited > 0 ? weights / d.visited : 0;

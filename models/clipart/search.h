@@ -97,6 +97,11 @@ struct EnergyTerms {
 // Eq. 5.2 over the visited regions, weighted by their areas.
 EnergyTerms Energy(const Decomposition& d, const Segmentation& seg, const SearchOptions& o);
 
+// Eq. 5.4's weight of a layer: beta when opaque, 1 otherwise.
+inline double LayerWeight(const LayerParams& l, const SearchOptions& o) {
+  return l.opaque ? o.beta : 1.0;
+}
+
 // Operations on a decomposition that the search and the polish share.
 bool InStack(const std::vector<int>& stack, int layer);
 // A stack is drawable when its bottom layer is opaque and everything above
