@@ -409,9 +409,22 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
         }
       }
     }
+    // q's base: its own, or (where q is a layer of its own, the tree having
+    // read the new layer's piece over q as opaque) that of a neighbour.
+    auto bases_of = [&](int q) {
+      std::vector<int> out = {d.stacks[q][0]};
+      if (d.stacks[q].size() != 1) return out;
+      for (int n : seg.neighbours[q]) {
+        if (!d.Visited(n) || InStack(domain, n)) continue;
+        const int nb = d.stacks[n][0];
+        if (nb != static_cast<int>(x) && !InStack(out, nb)) out.push_back(nb);
+      }
+      return out;
+    };
     for (int b : alone.empty() ? std::vector<int>{} : bases) {
       for (int q : others) {
-        if (d.stacks[q][0] == b) continue;
+       for (int qb : bases_of(q)) {
+        if (qb == b) continue;
         std::vector<Sample> fit_samples;
         std::vector<Color> background;
         // A few dozen pixels per region determine the nine parameters; the
@@ -426,7 +439,7 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
           }
         };
         for (int r : alone) add(r, b);
-        add(q, d.stacks[q][0]);
+        add(q, qb);
         const LayerParams fit = FitTransparent(fit_samples, background, o.lm_iterations);
         if (SolidOver(fit, fit_samples)) continue;
         Decomposition c = d;
@@ -436,7 +449,7 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
           st.insert(st.end(), c.stacks[r].begin() + 1, c.stacks[r].end());
           c.stacks[r] = st;
         }
-        c.stacks[q] = {c.stacks[q][0], id};
+        c.stacks[q] = {qb, id};
         // Every region that changed (x's domain and q) now shows the new layer.
         UpdateErrors(c, seg, /*refit_samples=*/false, {id});
         RemoveLayer(c, static_cast<int>(x));
@@ -444,6 +457,7 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
         const double unfitted = Energy(c, seg, o).total;
         const int renumbered = static_cast<int>(c.layers.size()) - 1;  // the new layer is last
         trials.push_back({unfitted, std::move(c), renumbered});
+       }
       }
     }
     for (int b : bases) {
@@ -505,6 +519,65 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
     if (e < best_energy) {
       best_energy = e;
       best = std::move(t.c);
+    }
+  }
+  if (!best) return false;
+  d = std::move(*best);
+  return true;
+}
+
+// Moves a semi-transparent layer to the other side of another that no
+// region shows with it, which changes no composite, then relabels and
+// deletes. Two overlapping semi-transparent layers that the tree search met
+// in the wrong order can show their overlap only as a third layer (the
+// overlap's colour is another semi-transparent colour) until they are
+// swapped; relabelling alone never swaps them, since the swap gains nothing
+// until the overlap's regions move. Keeps the best trial if it lowers U;
+// returns whether one did.
+bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
+                            const std::vector<bool>& opaque_only) {
+  const int n = static_cast<int>(d.layers.size());
+  std::vector<std::vector<bool>> together(n, std::vector<bool>(n, false));
+  std::vector<std::vector<bool>> touch(n, std::vector<bool>(n, false));
+  for (size_t r = 0; r < d.stacks.size(); ++r) {
+    for (int a : d.stacks[r]) {
+      for (int b : d.stacks[r]) together[a][b] = true;
+      for (int q : seg.neighbours[r]) {
+        for (int b : d.stacks[q]) touch[a][b] = touch[b][a] = true;
+      }
+    }
+  }
+  double best_energy = Energy(d, seg, o).total;
+  std::optional<Decomposition> best;
+  for (int a = 0; a < n; ++a) {
+    for (int b = 0; b < n; ++b) {
+      if (d.layers[a].opaque || d.layers[b].opaque || d.Position(a) >= d.Position(b) ||
+          together[a][b] || !touch[a][b]) {
+        continue;
+      }
+      // b just below a, or a just above b: they differ in the layers
+      // between them that each passes.
+      for (const int moved : {b, a}) {
+        Decomposition c = d;
+        c.order.erase(c.order.begin() + c.Position(moved));
+        const int at = moved == b ? c.Position(a) : c.Position(b) + 1;
+        c.order.insert(c.order.begin() + at, moved);
+        for (Stack& st : c.stacks) {
+          if (!InStack(st, moved)) continue;
+          std::sort(st.begin() + 1, st.end(),
+                    [&](int p, int q) { return c.Position(p) < c.Position(q); });
+        }
+        UpdateErrors(c, seg, /*refit_samples=*/false, {moved});
+        RelabelRegions(c, seg, o, opaque_only);
+        DropUnused(c);
+        DeleteLayers(c, seg, o, opaque_only);
+        DropUnused(c);
+        const double e = Energy(c, seg, o).total;
+        if (e < best_energy) {
+          best_energy = e;
+          best = std::move(c);
+        }
+      }
     }
   }
   if (!best) return false;
@@ -602,6 +675,7 @@ void PolishDecomposition(Decomposition& d, const Segmentation& seg, const Search
     OpaqueFirst(c);
     moved = ReexpressOpaque(c, seg, o, opaque_only) || moved;
     OpaqueFirst(c);
+    moved = ReorderSemiTransparent(c, seg, o, opaque_only) || moved;
     moved = GrowLayers(c, seg, o, opaque_only) || moved;
     if (!moved) break;
     std::vector<int> all(c.layers.size());

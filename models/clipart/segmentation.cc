@@ -121,13 +121,17 @@ Stats Measure(const cv::Mat& bgr, const cv::Mat& labels, const cv::Mat& interior
 }
 
 // Merges regions that are too small, or too thin to keep a pixel after
-// erosion, into their most similar neighbour, until none is left.
-void MergeSmall(const cv::Mat& bgr, cv::Mat& labels, const SegmentationOptions& o) {
+// erosion, into their most similar neighbour, until none is left. Returns
+// the pixels that changed region: they join their neighbour's domain, but
+// they are not its colour (a sliver of another layer, a speck of noise) and
+// must not be fitted as if they were.
+cv::Mat MergeSmall(const cv::Mat& bgr, cv::Mat& labels, const SegmentationOptions& o) {
   const int64_t min_area = std::max<int64_t>(
       o.min_region_px, static_cast<int64_t>(o.min_region_fraction * labels.total()));
+  cv::Mat merged(labels.size(), CV_8U, cv::Scalar(0));
   for (int pass = 0; pass < 32; ++pass) {
     const int n = Compact(labels);
-    if (n == 1) return;
+    if (n == 1) return merged;
     const Stats s = Measure(bgr, labels, Interior(labels, o.erosion_px), n);
     auto small = [&](int r) { return s.area[r] < min_area || s.interior[r] == 0; };
     std::vector<int> target(n);
@@ -154,14 +158,20 @@ void MergeSmall(const cv::Mat& bgr, cv::Mat& labels, const SegmentationOptions& 
         any = true;
       }
     }
-    if (!any) return;
+    if (!any) return merged;
     auto root = [&](int r) {
       while (target[r] != r) r = target[r];
       return r;
     };
     int* lab = labels.ptr<int>();
-    for (size_t i = 0; i < labels.total(); ++i) lab[i] = root(lab[i]);
+    uint8_t* moved = merged.ptr<uint8_t>();
+    for (size_t i = 0; i < labels.total(); ++i) {
+      const int to = root(lab[i]);
+      if (to != lab[i]) moved[i] = 255;
+      lab[i] = to;
+    }
   }
+  return merged;
 }
 
 std::vector<XJunction> FindXJunctions(const Segmentation& seg) {
@@ -226,7 +236,7 @@ std::vector<XJunction> FindXJunctions(const Segmentation& seg) {
 
 StatusOr<Segmentation> Finish(const cv::Mat& bgr, cv::Mat labels, const SegmentationOptions& o,
                               uint64_t seed) {
-  MergeSmall(bgr, labels, o);
+  const cv::Mat merged = MergeSmall(bgr, labels, o);
   const int n = Compact(labels);
   if (n > o.max_regions) {
     std::ostringstream err;
@@ -241,6 +251,7 @@ StatusOr<Segmentation> Finish(const cv::Mat& bgr, cv::Mat labels, const Segmenta
   seg.frame = Frame(bgr.cols, bgr.rows);
   seg.labels = labels;
   seg.interior = Interior(labels, o.erosion_px);
+  seg.interior.setTo(0, merged);
   const Stats s = Measure(bgr, labels, seg.interior, n);
   seg.regions.resize(n);
   seg.neighbours.resize(n);

@@ -174,8 +174,12 @@ Clipart MakeClipart(const ClipartSpec& spec, uint64_t seed) {
       if (rng.Bernoulli(0.3)) c = {rng.Uniform(0, 1), rng.Uniform(0, 1), rng.Uniform(0, 1), c.a};
       TrueLayer l;
       l.opaque = false;
-      l.fill.p0 = s.centre - Vec2(size * 0.3, 0);
-      l.fill.p1 = s.centre + Vec2(size * 0.3, 0);
+      // The opacity ramp spans the whole shape (a band crosses the image):
+      // beyond its ends SVG pads, which no linear layer reproduces, and the
+      // truth would not be in the model's class.
+      const double reach = s.kind == Shape::kBand ? 0.75 : 0.35;
+      l.fill.p0 = s.centre - Vec2(size * reach, 0);
+      l.fill.p1 = s.centre + Vec2(size * reach, 0);
       l.fill.from = l.fill.to = c;
       if (rng.Bernoulli(0.5)) l.fill.to.a = std::clamp(c.a + rng.Uniform(-0.15, 0.15), 0.2, 0.8);
       shapes.push_back(s);

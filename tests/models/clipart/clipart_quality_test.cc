@@ -108,18 +108,23 @@ const ClipartSpec kSpecs[10] = {{256, 1, 1}, {288, 2, 1}, {320, 2, 2}, {256, 3, 
 
 // Issue 8 asks: SSIM >= 0.98 on all ten, the exact layer count on 8 of 10,
 // every semi-transparent layer found with its opacity within 0.05. SSIM and
-// count are met; the opacity falls short on three of 19 (docs/clipart.md
-// says where), and its bound below is what the method holds today, so that
-// a regression shows. The search must also reach an energy no higher
+// count are met (the count on all ten); the opacity falls short on one of
+// 19, where the segmentation joins regions across a faint edge
+// (docs/clipart.md), and its bound below is what the method holds today,
+// so that a regression shows. The search must also reach an energy no higher
 // than the true layers' (on the same segmentation) on 8 of 10: below that,
 // what is lost is the search's, not the energy's.
 TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
   io::TempDir dir;
+  // PARSIMONY_CLIPART_SEED=N draws the ten from seeds N..N+9 instead (the
+  // held-out sets of docs/clipart.md); the bounds below are for 100.
+  const char* seed_env = std::getenv("PARSIMONY_CLIPART_SEED");
+  const uint64_t first_seed = seed_env ? std::strtoull(seed_env, nullptr, 10) : 100;
   int count_equal = 0, ssim_high = 0, transparent_total = 0, transparent_found = 0,
       opacity_close = 0, energy_reached = 0;
   double ssim_sum = 0;
   for (int i = 0; i < 10; ++i) {
-    const Clipart truth = MakeClipart(kSpecs[i], 100 + i);
+    const Clipart truth = MakeClipart(kSpecs[i], first_seed + i);
     ClipartOptions o;
     o.seed = 7;
     SerialExecutor serial;
@@ -198,10 +203,10 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
               opacity_close, energy_reached);
   EXPECT_GE(ssim_sum / 10, 0.99);
   EXPECT_EQ(ssim_high, 10);
-  EXPECT_GE(count_equal, 8);
+  EXPECT_GE(count_equal, 9);
   EXPECT_EQ(transparent_total, 19);
   EXPECT_EQ(transparent_found, 19);
-  EXPECT_GE(opacity_close, 16);
+  EXPECT_GE(opacity_close, 18);
   EXPECT_GE(energy_reached, 8);
 }
 
