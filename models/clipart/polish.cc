@@ -119,7 +119,8 @@ class SampledLayers {
 // fits another better, and the joint refit that follows moves the layers to
 // their new domains. Returns whether any region changed.
 bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
-                    const std::vector<bool>& opaque_only) {
+                    const std::vector<bool>& opaque_only,
+                    const std::vector<bool>* only = nullptr) {
   const int n = static_cast<int>(seg.regions.size());
   std::vector<int> bases, semis;
   for (int l : d.order) (d.layers[l].opaque ? bases : semis).push_back(l);
@@ -134,7 +135,7 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
   const auto [fidelity_per_error, simplicity_per_weight] = Costs(d, seg, o);
   bool changed = false;
   for (int r : regions) {
-    if (!d.Visited(r)) continue;
+    if (!d.Visited(r) || (only && !(*only)[r])) continue;
     const Region& region = seg.regions[r];
     const Stack& current = d.stacks[r];
     // U saved by leaving the current stack: layers it alone shows.
@@ -224,10 +225,17 @@ bool BestStackWithout(const Decomposition& d, const Region& region, bool opaque_
 // one region at a time cannot make, since a layer's weight is saved only
 // when its last region leaves. Returns whether any layer went.
 bool DeleteLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
-                  const std::vector<bool>& opaque_only) {
+                  const std::vector<bool>& opaque_only,
+                  const std::vector<bool>* only = nullptr) {
   const auto [fidelity_per_error, simplicity_per_weight] = Costs(d, seg, o);
+  std::vector<bool> candidate(d.layers.size(), only == nullptr);
+  for (size_t r = 0; r < d.stacks.size() && only; ++r) {
+    if (!(*only)[r]) continue;
+    for (int l : d.stacks[r]) candidate[l] = true;
+  }
   bool changed = false;
   for (int x = static_cast<int>(d.layers.size()) - 1; x >= 0; --x) {
+    if (!candidate[x]) continue;
     double delta = -simplicity_per_weight * LayerWeight(d.layers[x], o);
     std::vector<std::pair<int, Stack>> moves;
     bool possible = true;
@@ -411,6 +419,10 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
     }
     // q's base: its own, or (where q is a layer of its own, the tree having
     // read the new layer's piece over q as opaque) that of a neighbour.
+    std::vector<int64_t> area(d.layers.size(), 0);
+    for (size_t r = 0; r < d.stacks.size(); ++r) {
+      if (d.Visited(r)) area[d.stacks[r][0]] += seg.regions[r].area;
+    }
     auto bases_of = [&](int q) {
       std::vector<int> out = {d.stacks[q][0]};
       if (d.stacks[q].size() != 1) return out;
@@ -419,6 +431,9 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
         const int nb = d.stacks[n][0];
         if (nb != static_cast<int>(x) && !InStack(out, nb)) out.push_back(nb);
       }
+      // Each is a nonlinear fit: the bases of the two largest neighbours.
+      std::sort(out.begin() + 1, out.end(), [&](int p, int q) { return area[p] > area[q]; });
+      if (out.size() > 3) out.resize(3);
       return out;
     };
     for (int b : alone.empty() ? std::vector<int>{} : bases) {
@@ -568,9 +583,38 @@ bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const Sea
                     [&](int p, int q) { return c.Position(p) < c.Position(q); });
         }
         UpdateErrors(c, seg, /*refit_samples=*/false, {moved});
-        RelabelRegions(c, seg, o, opaque_only);
-        DropUnused(c);
-        DeleteLayers(c, seg, o, opaque_only);
+        // Only the regions that show a or b, and their neighbours, can
+        // gain from the new order.
+        std::vector<bool> near(c.stacks.size(), false);
+        for (size_t r = 0; r < c.stacks.size(); ++r) {
+          if (!InStack(c.stacks[r], a) && !InStack(c.stacks[r], b)) continue;
+          near[r] = true;
+          for (int q : seg.neighbours[r]) near[q] = true;
+        }
+        // The new order pays only through a region that shows both: screen
+        // on the stacks that add a and b to a near region's own.
+        bool gain = false;
+        for (size_t r = 0; r < c.stacks.size() && !gain; ++r) {
+          if (!near[r] || !c.Visited(r) || opaque_only[r]) continue;
+          std::vector<int> bases = {c.stacks[r][0]};
+          for (int q : seg.neighbours[r]) {
+            if (c.Visited(q) && !InStack(bases, c.stacks[q][0])) bases.push_back(c.stacks[q][0]);
+          }
+          for (int base : bases) {
+            for (const bool keep : {true, false}) {
+              Stack st = keep ? c.stacks[r] : Stack{c.stacks[r][0]};
+              st[0] = base;
+              for (int l : {a, b}) {
+                if (!InStack(st, l)) st.push_back(l);
+              }
+              std::sort(st.begin() + 1, st.end(),
+                        [&](int p, int q) { return c.Position(p) < c.Position(q); });
+              if (StackError(c.Layers(st), seg.regions[r].samples) < c.error[r]) gain = true;
+            }
+          }
+        }
+        if (!gain || !RelabelRegions(c, seg, o, opaque_only, &near)) continue;
+        DeleteLayers(c, seg, o, opaque_only, &near);
         DropUnused(c);
         const double e = Energy(c, seg, o).total;
         if (e < best_energy) {

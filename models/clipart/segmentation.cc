@@ -123,8 +123,11 @@ Stats Measure(const cv::Mat& bgr, const cv::Mat& labels, const cv::Mat& interior
 // Merges regions that are too small, or too thin to keep a pixel after
 // erosion, into their most similar neighbour, until none is left. Returns
 // the pixels that changed region: they join their neighbour's domain, but
-// they are not its colour (a sliver of another layer, a speck of noise) and
-// must not be fitted as if they were.
+// they are not its colour (a sliver of another layer poking out under a
+// shape, a speck of noise), and fitted as if they were they pull the
+// neighbour's layers off the truth. Colour distance does not tell such a
+// sliver from the thin rim of a shaded shape (0.06-0.08 against 0.09 in
+// squared RGB on the generated cliparts and an emoji), so none is fitted.
 cv::Mat MergeSmall(const cv::Mat& bgr, cv::Mat& labels, const SegmentationOptions& o) {
   const int64_t min_area = std::max<int64_t>(
       o.min_region_px, static_cast<int64_t>(o.min_region_fraction * labels.total()));
@@ -251,11 +254,13 @@ StatusOr<Segmentation> Finish(const cv::Mat& bgr, cv::Mat labels, const Segmenta
   seg.frame = Frame(bgr.cols, bgr.rows);
   seg.labels = labels;
   seg.interior = Interior(labels, o.erosion_px);
-  seg.interior.setTo(0, merged);
   const Stats s = Measure(bgr, labels, seg.interior, n);
   seg.regions.resize(n);
   seg.neighbours.resize(n);
-  std::vector<std::vector<int>> pixels(n);
+  // The pixels fitted: the interior less what merged in. Merged pixels stay
+  // in the interior that the finalization keeps where it is: a thin piece
+  // was merged into the neighbour most like it, which is where it is drawn.
+  std::vector<std::vector<int>> pixels(n), fallback(n);
   for (int y = 0; y < labels.rows; ++y) {
     for (int x = 0; x < labels.cols; ++x) {
       const int l = labels.at<int>(y, x);
@@ -265,9 +270,13 @@ StatusOr<Segmentation> Finish(const cv::Mat& bgr, cv::Mat labels, const Segmenta
       // A region left without interior (nothing to merge into) keeps all
       // its pixels.
       if (seg.interior.at<uint8_t>(y, x) || s.interior[l] == 0) {
-        pixels[l].push_back(y * labels.cols + x);
+        (merged.at<uint8_t>(y, x) ? fallback : pixels)[l].push_back(y * labels.cols + x);
       }
     }
+  }
+  // A region whose every interior pixel merged in (nothing else of it left).
+  for (int r = 0; r < n; ++r) {
+    if (pixels[r].empty()) pixels[r].swap(fallback[r]);
   }
   Rng rng(StreamKey{seed, 0, 0, 0, 0x5345474d});  // "SEGM"
   // All of a region's pixels when it has few, else `count` drawn at random.

@@ -1,5 +1,9 @@
 // Small tools for the benchmarks (scripts/bench/compress.sh):
 //   parsimony_image_tool make clipart|studio OUT.png [--size N] [--seed S]
+//   parsimony_image_tool make layers OUT.png [--size N] [--seed S] [--opaque K] [--semi T]
+//                                           the clipart model's generated cliparts
+//                                           (tests/support/cliparts.h), K opaque shapes
+//                                           and T semi-transparent ones
 //   parsimony_image_tool compare A B        prints "SSIM PSNR" (A and B of one size)
 //   parsimony_image_tool seams A B TILE     prints "SEAM INNER": mean SSIM of the 16 px
 //                                           bands across the borders of `dpp compress
@@ -17,6 +21,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/rng.h"
+#include "tests/support/cliparts.h"
 #include "tests/support/metrics.h"
 
 namespace {
@@ -72,15 +77,19 @@ cv::Mat Studio(int size, uint64_t seed) {
 int main(int argc, char** argv) {
   const std::string verb = argc > 1 ? argv[1] : "";
   if (verb == "make" && argc >= 4) {
-    int size = 512;
+    int size = 512, opaque = 2, semi = 1;
     uint64_t seed = 1;
     for (int i = 4; i + 1 < argc; i += 2) {
       const std::string flag = argv[i];
       if (flag == "--size") size = std::atoi(argv[i + 1]);
       if (flag == "--seed") seed = std::strtoull(argv[i + 1], nullptr, 10);
+      if (flag == "--opaque") opaque = std::atoi(argv[i + 1]);
+      if (flag == "--semi") semi = std::atoi(argv[i + 1]);
     }
     const std::string kind = argv[2];
-    const cv::Mat img = kind == "studio" ? Studio(size, seed) : Clipart(size, seed);
+    const cv::Mat img = kind == "studio"   ? Studio(size, seed)
+                        : kind == "layers" ? parsimony::testing::MakeClipart({size, opaque, semi}, seed).image
+                                           : Clipart(size, seed);
     return cv::imwrite(argv[3], img) ? 0 : 1;
   }
   if (verb == "convert" && argc == 4) {  // by extension: .ppm, .png, ...
@@ -130,7 +139,7 @@ int main(int argc, char** argv) {
     return 0;
   }
   std::fprintf(stderr,
-               "usage: %s make clipart|studio OUT.png [--size N] [--seed S]\n"
+               "usage: %s make clipart|studio|layers OUT.png [--size N] [--seed S] [--opaque K] [--semi T]\n"
                "       %s compare A B\n",
                argv[0], argv[0]);
   return 2;
