@@ -562,66 +562,100 @@ bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const Sea
       }
     }
   }
+  // Layer colours at every region's samples, once: the order changes which
+  // stacks exist, not what a layer looks like.
+  std::vector<std::optional<SampledLayers>> sampled(d.stacks.size());
+  const double fidelity_per_error = Costs(d, seg, o).fidelity_per_error;
   double best_energy = Energy(d, seg, o).total;
   std::optional<Decomposition> best;
+  struct Trial {
+    double score;
+    int moved;
+    std::vector<int> order;
+    std::vector<bool> near;
+  };
+  constexpr size_t kTrials = 6;
+  std::vector<Trial> trials;
   for (int a = 0; a < n; ++a) {
     for (int b = 0; b < n; ++b) {
       if (d.layers[a].opaque || d.layers[b].opaque || d.Position(a) >= d.Position(b) ||
           together[a][b] || !touch[a][b]) {
         continue;
       }
+      // Only the regions that show a or b, and their neighbours, can gain
+      // from the new order.
+      std::vector<bool> near(d.stacks.size(), false);
+      for (size_t r = 0; r < d.stacks.size(); ++r) {
+        if (!InStack(d.stacks[r], a) && !InStack(d.stacks[r], b)) continue;
+        near[r] = true;
+        for (int q : seg.neighbours[r]) near[q] = true;
+      }
       // b just below a, or a just above b: they differ in the layers
       // between them that each passes.
       for (const int moved : {b, a}) {
-        Decomposition c = d;
-        c.order.erase(c.order.begin() + c.Position(moved));
-        const int at = moved == b ? c.Position(a) : c.Position(b) + 1;
-        c.order.insert(c.order.begin() + at, moved);
-        for (Stack& st : c.stacks) {
-          if (!InStack(st, moved)) continue;
+        std::vector<int> order = d.order;
+        order.erase(std::find(order.begin(), order.end(), moved));
+        const auto at = std::find(order.begin(), order.end(), moved == b ? a : b);
+        order.insert(moved == b ? at : at + 1, moved);
+        std::vector<int> position(n);
+        for (int k = 0; k < n; ++k) position[order[k]] = k;
+        auto sorted = [&](Stack st) {
           std::sort(st.begin() + 1, st.end(),
-                    [&](int p, int q) { return c.Position(p) < c.Position(q); });
-        }
-        UpdateErrors(c, seg, /*refit_samples=*/false, {moved});
-        // Only the regions that show a or b, and their neighbours, can
-        // gain from the new order.
-        std::vector<bool> near(c.stacks.size(), false);
-        for (size_t r = 0; r < c.stacks.size(); ++r) {
-          if (!InStack(c.stacks[r], a) && !InStack(c.stacks[r], b)) continue;
-          near[r] = true;
-          for (int q : seg.neighbours[r]) near[q] = true;
-        }
-        // The new order pays only through a region that shows both: screen
-        // on the stacks that add a and b to a near region's own.
-        bool gain = false;
-        for (size_t r = 0; r < c.stacks.size() && !gain; ++r) {
-          if (!near[r] || !c.Visited(r) || opaque_only[r]) continue;
-          std::vector<int> bases = {c.stacks[r][0]};
+                    [&](int p, int q) { return position[p] < position[q]; });
+          return st;
+        };
+        // The new order pays only through a region that comes to show both
+        // (an overlap the search gave a third layer): screen on the stacks
+        // that add a and b to a near region's own, or to its base alone,
+        // over its base or a neighbour's, scoring the U the best of them
+        // saves in each region.
+        double score = 0;
+        for (size_t r = 0; r < d.stacks.size(); ++r) {
+          if (!near[r] || !d.Visited(r) || opaque_only[r]) continue;
+          if (!sampled[r]) sampled[r].emplace(d, seg.regions[r].samples);
+          const double current = sampled[r]->Error(sorted(d.stacks[r]));
+          double lowest = current;
+          std::vector<int> bases = {d.stacks[r][0]};
           for (int q : seg.neighbours[r]) {
-            if (c.Visited(q) && !InStack(bases, c.stacks[q][0])) bases.push_back(c.stacks[q][0]);
+            if (d.Visited(q) && !InStack(bases, d.stacks[q][0])) bases.push_back(d.stacks[q][0]);
           }
           for (int base : bases) {
             for (const bool keep : {true, false}) {
-              Stack st = keep ? c.stacks[r] : Stack{c.stacks[r][0]};
+              Stack st = keep ? d.stacks[r] : Stack{d.stacks[r][0]};
               st[0] = base;
               for (int l : {a, b}) {
                 if (!InStack(st, l)) st.push_back(l);
               }
-              std::sort(st.begin() + 1, st.end(),
-                        [&](int p, int q) { return c.Position(p) < c.Position(q); });
-              if (StackError(c.Layers(st), seg.regions[r].samples) < c.error[r]) gain = true;
+              lowest = std::min(lowest, sampled[r]->Error(sorted(st)));
             }
           }
+          score += fidelity_per_error * seg.regions[r].area * (current - lowest);
         }
-        if (!gain || !RelabelRegions(c, seg, o, opaque_only, &near)) continue;
-        DeleteLayers(c, seg, o, opaque_only, &near);
-        DropUnused(c);
-        const double e = Energy(c, seg, o).total;
-        if (e < best_energy) {
-          best_energy = e;
-          best = std::move(c);
-        }
+        if (score > 0) trials.push_back({score, moved, std::move(order), near});
       }
+    }
+  }
+  // Each trial relabels and deletes near the pair: only the best screened
+  // are tried (all of them cost 80 % of the polish at 90 regions).
+  std::stable_sort(trials.begin(), trials.end(),
+                   [](const Trial& x, const Trial& y) { return x.score > y.score; });
+  if (trials.size() > kTrials) trials.resize(kTrials);
+  for (Trial& t : trials) {
+    Decomposition c = d;
+    c.order = std::move(t.order);
+    for (Stack& st : c.stacks) {
+      if (!InStack(st, t.moved)) continue;
+      std::sort(st.begin() + 1, st.end(),
+                [&](int p, int q) { return c.Position(p) < c.Position(q); });
+    }
+    UpdateErrors(c, seg, /*refit_samples=*/false, {t.moved});
+    if (!RelabelRegions(c, seg, o, opaque_only, &t.near)) continue;
+    DeleteLayers(c, seg, o, opaque_only, &t.near);
+    DropUnused(c);
+    const double e = Energy(c, seg, o).total;
+    if (e < best_energy) {
+      best_energy = e;
+      best = std::move(c);
     }
   }
   if (!best) return false;
