@@ -97,62 +97,89 @@ class Searcher {
   // already visited: for each pair of consecutive regions (i, i+1), a
   // semi-transparent layer T over them, region i+3 showing what is under
   // T in region i (A) and region i+2 what is under it in region i+1 (B).
+  // Where a covered region is known, its boundary with its uncovered
+  // 4-neighbour is the end of one of its layers (the thesis' M + 1): T is
+  // any one of its semi-transparent layers, not only the top one, and the
+  // others continue across. An unknown A or B is a new opaque layer, and an
+  // unknown T is derived over A and B (eq. 5.8).
   std::vector<Candidate> XExpand(const Decomposition& d, const XJunction& j) {
     std::vector<Candidate> out;
     for (int i = 0; i < 4; ++i) {
       const int rt1 = j.regions[i], rt2 = j.regions[(i + 1) % 4];
       const int rb = j.regions[(i + 2) % 4], ra = j.regions[(i + 3) % 4];
       if (opaque_only_[rt1] || opaque_only_[rt2]) continue;
-      Decomposition c = d;
-      // What is under T on each side, and T itself, from visited regions.
-      std::optional<Stack> sa, sb;
-      int t = -1;
-      bool consistent = true;
-      auto from_covered = [&](int r, std::optional<Stack>& under) {
-        if (!c.Visited(r)) return;
-        const Stack& s = c.stacks[r];
-        if (s.size() < 2) {
-          consistent = false;
-          return;
-        }
-        const int top = s.back();
-        if (t >= 0 && t != top) consistent = false;
-        t = top;
-        Stack rest(s.begin(), s.end() - 1);
-        if (under && *under != rest) consistent = false;
-        under = rest;
-      };
-      if (c.Visited(ra)) sa = c.stacks[ra];
-      if (c.Visited(rb)) sb = c.stacks[rb];
-      from_covered(rt1, sa);
-      from_covered(rt2, sb);
-      if (!consistent) continue;
-      if ((opaque_only_[ra] && sa && sa->size() != 1) || (opaque_only_[rb] && sb && sb->size() != 1)) {
-        continue;
-      }
-      std::vector<int> extended;
-      if (!sa) sa = Stack{NewOpaque(c, ra, {})};
-      if (!sb) sb = Stack{NewOpaque(c, rb, {})};
-      if (t < 0) {
-        t = DeriveOver(c, rt1, *sa, rt2, *sb);
-        if (t < 0) continue;
-      } else if (!c.Visited(rt1) || !c.Visited(rt2)) {
-        extended.push_back(t);
-      }
-      Stack s1 = *sa, s2 = *sb;
-      s1.push_back(t);
-      s2.push_back(t);
-      if (!Drawable(c, s1) || !Drawable(c, s2) || !Drawable(c, *sa) || !Drawable(c, *sb)) continue;
-      const std::pair<int, const Stack*> roles[4] = {{ra, &*sa}, {rb, &*sb}, {rt1, &s1}, {rt2, &s2}};
-      std::vector<int> added;
-      for (const auto& [r, s] : roles) {
-        if (!c.Visited(r)) {
-          Assign(c, r, *s);
-          added.push_back(r);
+      // Which layer T is, where a covered region is known.
+      std::vector<int> choices;
+      for (int r : {rt1, rt2}) {
+        if (!d.Visited(r)) continue;
+        for (size_t k = 1; k < d.stacks[r].size(); ++k) {
+          if (!InStack(choices, d.stacks[r][k])) choices.push_back(d.stacks[r][k]);
         }
       }
-      Refit(c, extended, added);
-      out.push_back(Make(std::move(c)));
+      if (!d.Visited(rt1) && !d.Visited(rt2)) choices.push_back(-1);
+      for (const int choice : choices) {
+        Decomposition c = d;
+        // What is under T on each side, from visited regions.
+        std::optional<Stack> sa, sb;
+        bool consistent = true;
+        auto from_covered = [&](int r, std::optional<Stack>& under) {
+          if (!c.Visited(r)) return;
+          const Stack& s = c.stacks[r];
+          if (s.size() < 2 || !InStack(s, choice)) {
+            consistent = false;
+            return;
+          }
+          Stack rest;
+          for (int l : s) {
+            if (l != choice) rest.push_back(l);
+          }
+          if (under && *under != rest) consistent = false;
+          under = rest;
+        };
+        if (c.Visited(ra)) sa = c.stacks[ra];
+        if (c.Visited(rb)) sb = c.stacks[rb];
+        from_covered(rt1, sa);
+        from_covered(rt2, sb);
+        if (!consistent) continue;
+        if ((opaque_only_[ra] && sa && sa->size() != 1) ||
+            (opaque_only_[rb] && sb && sb->size() != 1)) {
+          continue;
+        }
+        std::vector<int> extended;
+        if (!sa) sa = Stack{NewOpaque(c, ra, {})};
+        if (!sb) sb = Stack{NewOpaque(c, rb, {})};
+        int t = choice;
+        if (t < 0) {
+          t = DeriveOver(c, rt1, *sa, rt2, *sb);
+          if (t < 0) continue;
+        } else if (!c.Visited(rt1) || !c.Visited(rt2)) {
+          extended.push_back(t);
+        }
+        Stack s1 = *sa, s2 = *sb;
+        for (Stack* st : {&s1, &s2}) {
+          if (InStack(*st, t)) {
+            consistent = false;
+            break;
+          }
+          st->push_back(t);
+          std::sort(st->begin() + 1, st->end(),
+                    [&](int p, int q) { return c.Position(p) < c.Position(q); });
+        }
+        if (!consistent || !Drawable(c, s1) || !Drawable(c, s2) || !Drawable(c, *sa) ||
+            !Drawable(c, *sb)) {
+          continue;
+        }
+        const std::pair<int, const Stack*> roles[4] = {{ra, &*sa}, {rb, &*sb}, {rt1, &s1}, {rt2, &s2}};
+        std::vector<int> added;
+        for (const auto& [r, s] : roles) {
+          if (!c.Visited(r)) {
+            Assign(c, r, *s);
+            added.push_back(r);
+          }
+        }
+        Refit(c, extended, added);
+        out.push_back(Make(std::move(c)));
+      }
     }
     return out;
   }
