@@ -322,8 +322,25 @@ Color PolynomialField::At(const Eigen::Vector2d& q) const {
 
 void RefitLayers(std::vector<LayerParams>& layers, const std::vector<int>& free,
                  const std::vector<std::vector<int>>& stacks,
-                 const std::vector<const std::vector<Sample>*>& samples, int max_iterations) {
+                 const std::vector<const std::vector<Sample>*>& samples, int max_iterations,
+                 const std::vector<double>* areas) {
   CHECK_EQ(stacks.size(), samples.size());
+  // Pixels per sample in each region, relative to the mean over regions:
+  // the residual weight is its square root.
+  std::vector<double> weight(stacks.size(), 1.0);
+  if (areas) {
+    CHECK_EQ(areas->size(), stacks.size());
+    double pixels = 0, count = 0;
+    for (size_t r = 0; r < stacks.size(); ++r) {
+      if (stacks[r].empty() || samples[r]->empty()) continue;
+      pixels += (*areas)[r];
+      count += samples[r]->size();
+    }
+    for (size_t r = 0; r < stacks.size() && pixels > 0; ++r) {
+      if (samples[r]->empty()) continue;
+      weight[r] = std::sqrt(((*areas)[r] / samples[r]->size()) / (pixels / count));
+    }
+  }
   std::vector<bool> is_free(layers.size(), false);
   for (int l : free) is_free[l] = true;
   ceres::Problem problem;
@@ -334,7 +351,7 @@ void RefitLayers(std::vector<LayerParams>& layers, const std::vector<int>& free,
     bool touches = false;
     for (int l : stack) touches = touches || is_free[l];
     if (!touches) continue;
-    auto* functor = new StackCost{samples[r], {}, 1.0};
+    auto* functor = new StackCost{samples[r], {}, weight[r]};
     auto* cost = new ceres::DynamicAutoDiffCostFunction<StackCost>(functor);
     std::vector<double*> blocks;
     for (size_t b = 0; b < stack.size(); ++b) {

@@ -109,10 +109,14 @@ class PolynomialField {
 
 // Joint refit (Levenberg–Marquardt) of the layers in `free` over all
 // regions; regions[r] lists region r's stack (layer indices, bottom first)
-// and samples[r] its samples. Layers not in `free` stay fixed.
+// and samples[r] its samples. Layers not in `free` stay fixed. `areas`
+// (pixels per region), when given, weighs each region's samples by the
+// pixels they stand for, as U does; without it every region's samples
+// count alike.
 void RefitLayers(std::vector<LayerParams>& layers, const std::vector<int>& free,
                  const std::vector<std::vector<int>>& stacks,
-                 const std::vector<const std::vector<Sample>*>& samples, int max_iterations);
+                 const std::vector<const std::vector<Sample>*>& samples, int max_iterations,
+                 const std::vector<double>* areas = nullptr);
 
 // Mean over samples of |I - composite|² (RGB summed), the per-pixel
 // fidelity of eq. 5.3.

@@ -226,16 +226,11 @@ bool BestStackWithout(const Decomposition& d, const Region& region, bool opaque_
 // when its last region leaves. Returns whether any layer went.
 bool DeleteLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                   const std::vector<bool>& opaque_only,
-                  const std::vector<bool>* only = nullptr) {
+                  const std::vector<bool>* candidates = nullptr) {
   const auto [fidelity_per_error, simplicity_per_weight] = Costs(d, seg, o);
-  std::vector<bool> candidate(d.layers.size(), only == nullptr);
-  for (size_t r = 0; r < d.stacks.size() && only; ++r) {
-    if (!(*only)[r]) continue;
-    for (int l : d.stacks[r]) candidate[l] = true;
-  }
   bool changed = false;
   for (int x = static_cast<int>(d.layers.size()) - 1; x >= 0; --x) {
-    if (!candidate[x]) continue;
+    if (candidates && !(*candidates)[x]) continue;
     double delta = -simplicity_per_weight * LayerWeight(d.layers[x], o);
     std::vector<std::pair<int, Stack>> moves;
     bool possible = true;
@@ -357,6 +352,37 @@ bool GrowLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& 
   return false;
 }
 
+// Whether one colour c at one opacity a over the two backgrounds could
+// explain both sides' mean colours (I = a c + (1 - a) B on each side, so
+// their difference is (1 - a) times the backgrounds'): the test on region
+// means that keeps the nonlinear fit for the pairs where a layer can exist.
+// Samples [0, split) lie on one side, the rest on the other.
+bool OneLayerOverBoth(const std::vector<Sample>& samples, const std::vector<Color>& background,
+                      size_t split) {
+  if (split == 0 || split >= samples.size()) return false;
+  Color image[2] = {Color::Zero(), Color::Zero()}, under[2] = {Color::Zero(), Color::Zero()};
+  for (size_t i = 0; i < samples.size(); ++i) {
+    image[i >= split] += samples[i].color;
+    under[i >= split] += background[i];
+  }
+  const double n[2] = {static_cast<double>(split), static_cast<double>(samples.size() - split)};
+  for (int k = 0; k < 2; ++k) {
+    image[k] /= n[k];
+    under[k] /= n[k];
+  }
+  const Color d = under[0] - under[1], e = image[0] - image[1];
+  // Nearly equal backgrounds leave the opacity undetermined.
+  if (d.squaredNorm() < 1e-4) return false;
+  const double transmission = e.dot(d) / d.squaredNorm();
+  // Gradients make the means approximate: a loose bound (20 levels), which
+  // on the generated cliparts kept every re-expression the polish made.
+  constexpr double kResidual = 0.08;
+  if (!(transmission > 0.02 && transmission < 0.98)) return false;
+  if ((e - transmission * d).norm() > kResidual) return false;
+  const Color colour = (image[0] - transmission * under[0]) / (1 - transmission);
+  return colour.minCoeff() > -0.1 && colour.maxCoeff() < 1.1;
+}
+
 // Re-expresses an opaque layer as an existing semi-transparent layer over
 // the base of a neighbouring region, that layer refitted over both
 // domains. A semi-transparent layer of constant opacity over a linear
@@ -454,7 +480,9 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
           }
         };
         for (int r : alone) add(r, b);
+        const size_t on_x = fit_samples.size();
         add(q, qb);
+        if (!OneLayerOverBoth(fit_samples, background, on_x)) continue;
         const LayerParams fit = FitTransparent(fit_samples, background, o.lm_iterations);
         if (SolidOver(fit, fit_samples)) continue;
         Decomposition c = d;
@@ -649,8 +677,20 @@ bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const Sea
                 [&](int p, int q) { return c.Position(p) < c.Position(q); });
     }
     UpdateErrors(c, seg, /*refit_samples=*/false, {t.moved});
+    std::vector<int> before(c.layers.size(), 0);
+    for (const Stack& st : c.stacks) {
+      for (int l : st) ++before[l];
+    }
     if (!RelabelRegions(c, seg, o, opaque_only, &t.near)) continue;
-    DeleteLayers(c, seg, o, opaque_only, &t.near);
+    // What the swap frees is a layer that the relabelling took regions
+    // from (the overlap's third layer): only those may go.
+    std::vector<bool> lost(c.layers.size(), false);
+    std::vector<int> after(c.layers.size(), 0);
+    for (const Stack& st : c.stacks) {
+      for (int l : st) ++after[l];
+    }
+    for (size_t l = 0; l < before.size(); ++l) lost[l] = after[l] < before[l];
+    DeleteLayers(c, seg, o, opaque_only, &lost);
     DropUnused(c);
     const double e = Energy(c, seg, o).total;
     if (e < best_energy) {
@@ -741,6 +781,8 @@ void PolishDecomposition(Decomposition& d, const Segmentation& seg, const Search
                          const std::vector<bool>& opaque_only) {
   std::vector<const std::vector<Sample>*> samples;
   for (const Region& region : seg.regions) samples.push_back(&region.samples);
+  std::vector<double> areas;
+  for (const Region& region : seg.regions) areas.push_back(static_cast<double>(region.area));
   OpaqueFirst(d);
   double energy = Energy(d, seg, o).total;
   for (int round = 0; round < 8; ++round) {
@@ -758,8 +800,23 @@ void PolishDecomposition(Decomposition& d, const Segmentation& seg, const Search
     if (!moved) break;
     std::vector<int> all(c.layers.size());
     for (size_t l = 0; l < all.size(); ++l) all[l] = static_cast<int>(l);
-    RefitLayers(c.layers, all, c.stacks, samples, o.lm_iterations);
-    UpdateErrors(c, seg, /*refit_samples=*/false);
+    // The joint refit (its samples weighed by the pixels they stand for,
+    // as in U) minimizes unclamped colours and opacities with soft range
+    // penalties; on many layers it can settle where the clamped composite
+    // is worse (an opacity pushed below 0 in regions that then lose their
+    // colour: U 0.099 to 0.53 on a 106-region clipart): kept only when U
+    // falls.
+    {
+      const std::vector<LayerParams> layers = c.layers;
+      const std::vector<double> errors = c.error;
+      const double before = Energy(c, seg, o).total;
+      RefitLayers(c.layers, all, c.stacks, samples, o.lm_iterations, &areas);
+      UpdateErrors(c, seg, /*refit_samples=*/false);
+      if (!(Energy(c, seg, o).total < before)) {
+        c.layers = layers;
+        c.error = errors;
+      }
+    }
     MergeLayers(c, seg, o, /*any_pair=*/true);
     OpaqueFirst(c);
     const double e = Energy(c, seg, o).total;

@@ -572,10 +572,25 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
   // Final joint refit of every layer on the denser samples, then layers
   // whose opacity reached 1 become opaque (5.1: above 0.999).
   std::vector<const std::vector<Sample>*> samples;
-  for (const Region& region : seg.regions) samples.push_back(&region.refit_samples);
+  std::vector<double> areas;
+  for (const Region& region : seg.regions) {
+    samples.push_back(&region.refit_samples);
+    areas.push_back(static_cast<double>(region.area));
+  }
   std::vector<int> all;
   for (size_t l = 0; l < d.layers.size(); ++l) all.push_back(static_cast<int>(l));
-  RefitLayers(d.layers, all, d.stacks, samples, 30);
+  {
+    // Kept only where it lowers U on the refit samples: the fit minimizes
+    // unclamped colours and opacities with soft range penalties, and on
+    // many layers it can settle where the clamped composite U measures is
+    // worse (seen at 100 regions; polish.cc guards its refits alike).
+    UpdateErrors(d, seg, /*refit_samples=*/true);
+    const double before = Energy(d, seg, options).total;
+    const std::vector<LayerParams> layers = d.layers;
+    RefitLayers(d.layers, all, d.stacks, samples, 30, &areas);
+    UpdateErrors(d, seg, /*refit_samples=*/true);
+    if (!(Energy(d, seg, options).total <= before)) d.layers = layers;
+  }
   for (size_t l = 0; l < d.layers.size(); ++l) {
     LayerParams& layer = d.layers[l];
     if (layer.opaque) continue;
