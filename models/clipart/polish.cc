@@ -804,21 +804,20 @@ void PolishDecomposition(Decomposition& d, const Segmentation& seg, const Search
     // as in U) minimizes unclamped colours and opacities with soft range
     // penalties; on many layers it can settle where the clamped composite
     // is worse (an opacity pushed below 0 in regions that then lose their
-    // colour: U 0.099 to 0.53 on a 106-region clipart): kept only when U
-    // falls.
-    {
-      const std::vector<LayerParams> layers = c.layers;
-      const std::vector<double> errors = c.error;
-      const double before = Energy(c, seg, o).total;
-      RefitLayers(c.layers, all, c.stacks, samples, o.lm_iterations, &areas);
-      UpdateErrors(c, seg, /*refit_samples=*/false);
-      if (!(Energy(c, seg, o).total < before)) {
-        c.layers = layers;
-        c.error = errors;
-      }
-    }
+    // colour: U 0.099 to 0.53 on a 106-region clipart). Where the round
+    // ends above where it began, it ends again without the refit. (Keeping
+    // a refit only where U falls at once lost emoji up to 0.014 SSIM: a
+    // refit that costs a little lets the merges after it gain more.)
+    Decomposition unfitted = c;
+    RefitLayers(c.layers, all, c.stacks, samples, o.lm_iterations, &areas);
+    UpdateErrors(c, seg, /*refit_samples=*/false);
     MergeLayers(c, seg, o, /*any_pair=*/true);
     OpaqueFirst(c);
+    if (!(Energy(c, seg, o).total < energy)) {
+      c = std::move(unfitted);
+      MergeLayers(c, seg, o, /*any_pair=*/true);
+      OpaqueFirst(c);
+    }
     const double e = Energy(c, seg, o).total;
     if (!(e < energy)) break;
     energy = e;
