@@ -50,6 +50,15 @@ UnitCosts Costs(const Decomposition& d, const Segmentation& seg, const SearchOpt
   return {(1 - o.lambda) * o.fidelity_scale / total_area, o.lambda / std::max(1, d.visited)};
 }
 
+// How many regions show each layer.
+std::vector<int> LayerUses(const Decomposition& d) {
+  std::vector<int> uses(d.layers.size(), 0);
+  for (const Stack& s : d.stacks) {
+    for (int l : s) ++uses[l];
+  }
+  return uses;
+}
+
 // Calls `f` on every stack of one of `bases` under at most two of `semis`
 // (in their order), or the bases alone when `opaque_only`.
 template <typename F>
@@ -124,10 +133,7 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
   const int n = static_cast<int>(seg.regions.size());
   std::vector<int> bases, semis;
   for (int l : d.order) (d.layers[l].opaque ? bases : semis).push_back(l);
-  std::vector<int> uses(d.layers.size(), 0);
-  for (const Stack& s : d.stacks) {
-    for (int l : s) ++uses[l];
-  }
+  std::vector<int> uses = LayerUses(d);
   std::vector<int> regions(n);
   for (int r = 0; r < n; ++r) regions[r] = r;
   std::stable_sort(regions.begin(), regions.end(),
@@ -315,8 +321,7 @@ bool GrowLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& 
               if (InStack(kept, t)) continue;
               Stack more = kept;
               more.push_back(t);
-              std::sort(more.begin() + 1, more.end(),
-                        [&](int a, int b) { return c.Position(a) < c.Position(b); });
+              SortAbove(c, more);
               options.push_back(more);
             }
           }
@@ -408,6 +413,11 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
     int layer;  // t, renumbered
   };
   std::vector<Trial> trials;
+  // Pixels under each opaque layer, to rank the neighbouring bases.
+  std::vector<int64_t> area(d.layers.size(), 0);
+  for (size_t r = 0; r < d.stacks.size(); ++r) {
+    if (d.Visited(r)) area[d.stacks[r][0]] += seg.regions[r].area;
+  }
   for (size_t x = 0; x < d.layers.size(); ++x) {
     if (!d.layers[x].opaque) continue;
     std::vector<int> domain;
@@ -445,10 +455,6 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
     }
     // q's base: its own, or (where q is a layer of its own, the tree having
     // read the new layer's piece over q as opaque) that of a neighbour.
-    std::vector<int64_t> area(d.layers.size(), 0);
-    for (size_t r = 0; r < d.stacks.size(); ++r) {
-      if (d.Visited(r)) area[d.stacks[r][0]] += seg.regions[r].area;
-    }
     auto bases_of = [&](int q) {
       std::vector<int> out = {d.stacks[q][0]};
       if (d.stacks[q].size() != 1) return out;
@@ -464,43 +470,43 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
     };
     for (int b : alone.empty() ? std::vector<int>{} : bases) {
       for (int q : others) {
-       for (int qb : bases_of(q)) {
-        if (qb == b) continue;
-        std::vector<Sample> fit_samples;
-        std::vector<Color> background;
-        // A few dozen pixels per region determine the nine parameters; the
-        // trials that look best are refitted on all of them.
-        auto add = [&](int r, int base) {
-          const std::vector<const LayerParams*> under = {&d.layers[base]};
-          const std::vector<Sample>& all = seg.regions[r].samples;
-          const size_t stride = std::max<size_t>(1, all.size() / kTrialSamples);
-          for (size_t k = 0; k < all.size(); k += stride) {
-            fit_samples.push_back(all[k]);
-            background.push_back(Composite(under, all[k].q));
+        for (int qb : bases_of(q)) {
+          if (qb == b) continue;
+          std::vector<Sample> fit_samples;
+          std::vector<Color> background;
+          // A few dozen pixels per region determine the nine parameters; the
+          // trials that look best are refitted on all of them.
+          auto add = [&](int r, int base) {
+            const std::vector<const LayerParams*> under = {&d.layers[base]};
+            const std::vector<Sample>& all = seg.regions[r].samples;
+            const size_t stride = std::max<size_t>(1, all.size() / kTrialSamples);
+            for (size_t k = 0; k < all.size(); k += stride) {
+              fit_samples.push_back(all[k]);
+              background.push_back(Composite(under, all[k].q));
+            }
+          };
+          for (int r : alone) add(r, b);
+          const size_t on_x = fit_samples.size();
+          add(q, qb);
+          if (!OneLayerOverBoth(fit_samples, background, on_x)) continue;
+          const LayerParams fit = FitTransparent(fit_samples, background, o.lm_iterations);
+          if (SolidOver(fit, fit_samples)) continue;
+          Decomposition c = d;
+          const int id = AddLayer(c, fit);
+          for (int r : domain) {
+            Stack st{b, id};
+            st.insert(st.end(), c.stacks[r].begin() + 1, c.stacks[r].end());
+            c.stacks[r] = st;
           }
-        };
-        for (int r : alone) add(r, b);
-        const size_t on_x = fit_samples.size();
-        add(q, qb);
-        if (!OneLayerOverBoth(fit_samples, background, on_x)) continue;
-        const LayerParams fit = FitTransparent(fit_samples, background, o.lm_iterations);
-        if (SolidOver(fit, fit_samples)) continue;
-        Decomposition c = d;
-        const int id = AddLayer(c, fit);
-        for (int r : domain) {
-          Stack st{b, id};
-          st.insert(st.end(), c.stacks[r].begin() + 1, c.stacks[r].end());
-          c.stacks[r] = st;
+          c.stacks[q] = {qb, id};
+          // Every region that changed (x's domain and q) now shows the new layer.
+          UpdateErrors(c, seg, /*refit_samples=*/false, {id});
+          RemoveLayer(c, static_cast<int>(x));
+          DropUnused(c);
+          const double unfitted = Energy(c, seg, o).total;
+          const int renumbered = static_cast<int>(c.layers.size()) - 1;  // the new layer is last
+          trials.push_back({unfitted, std::move(c), renumbered});
         }
-        c.stacks[q] = {qb, id};
-        // Every region that changed (x's domain and q) now shows the new layer.
-        UpdateErrors(c, seg, /*refit_samples=*/false, {id});
-        RemoveLayer(c, static_cast<int>(x));
-        DropUnused(c);
-        const double unfitted = Energy(c, seg, o).total;
-        const int renumbered = static_cast<int>(c.layers.size()) - 1;  // the new layer is last
-        trials.push_back({unfitted, std::move(c), renumbered});
-       }
       }
     }
     for (int b : bases) {
@@ -536,8 +542,7 @@ bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOpti
               st[0] = b;
               if (!InStack(st, tl)) st.push_back(tl);
             }
-            std::sort(st.begin() + 1, st.end(),
-                      [&](int p, int q) { return c.Position(p) < c.Position(q); });
+            SortAbove(c, st);
             drawable = Drawable(c, st);
           }
           if (!drawable) continue;
@@ -672,23 +677,15 @@ bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const Sea
     Decomposition c = d;
     c.order = std::move(t.order);
     for (Stack& st : c.stacks) {
-      if (!InStack(st, t.moved)) continue;
-      std::sort(st.begin() + 1, st.end(),
-                [&](int p, int q) { return c.Position(p) < c.Position(q); });
+      if (InStack(st, t.moved)) SortAbove(c, st);
     }
     UpdateErrors(c, seg, /*refit_samples=*/false, {t.moved});
-    std::vector<int> before(c.layers.size(), 0);
-    for (const Stack& st : c.stacks) {
-      for (int l : st) ++before[l];
-    }
+    const std::vector<int> before = LayerUses(c);
     if (!RelabelRegions(c, seg, o, opaque_only, &t.near)) continue;
     // What the swap frees is a layer that the relabelling took regions
     // from (the overlap's third layer): only those may go.
+    const std::vector<int> after = LayerUses(c);
     std::vector<bool> lost(c.layers.size(), false);
-    std::vector<int> after(c.layers.size(), 0);
-    for (const Stack& st : c.stacks) {
-      for (int l : st) ++after[l];
-    }
     for (size_t l = 0; l < before.size(); ++l) lost[l] = after[l] < before[l];
     DeleteLayers(c, seg, o, opaque_only, &lost);
     DropUnused(c);
@@ -780,9 +777,11 @@ void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions&
 void PolishDecomposition(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                          const std::vector<bool>& opaque_only) {
   std::vector<const std::vector<Sample>*> samples;
-  for (const Region& region : seg.regions) samples.push_back(&region.samples);
   std::vector<double> areas;
-  for (const Region& region : seg.regions) areas.push_back(static_cast<double>(region.area));
+  for (const Region& region : seg.regions) {
+    samples.push_back(&region.samples);
+    areas.push_back(static_cast<double>(region.area));
+  }
   OpaqueFirst(d);
   double energy = Energy(d, seg, o).total;
   for (int round = 0; round < 8; ++round) {

@@ -162,8 +162,7 @@ class Searcher {
             break;
           }
           st->push_back(t);
-          std::sort(st->begin() + 1, st->end(),
-                    [&](int p, int q) { return c.Position(p) < c.Position(q); });
+          SortAbove(c, *st);
         }
         if (!consistent || !Drawable(c, s1) || !Drawable(c, s2) || !Drawable(c, *sa) ||
             !Drawable(c, *sb)) {
@@ -445,6 +444,11 @@ bool Drawable(const Decomposition& d, const std::vector<int>& s) {
   return true;
 }
 
+void SortAbove(const Decomposition& d, std::vector<int>& s) {
+  if (s.size() < 2) return;
+  std::sort(s.begin() + 1, s.end(), [&](int p, int q) { return d.Position(p) < d.Position(q); });
+}
+
 void RemoveLayer(Decomposition& d, int id) {
   d.layers.erase(d.layers.begin() + id);
   d.order.erase(std::find(d.order.begin(), d.order.end(), id));
@@ -583,7 +587,8 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     // Kept only where it lowers U on the refit samples: the fit minimizes
     // unclamped colours and opacities with soft range penalties, and on
     // many layers it can settle where the clamped composite U measures is
-    // worse (seen at 100 regions; polish.cc guards its refits alike).
+    // worse (seen at 100 regions; polish.cc redoes such a round without
+    // its refit).
     UpdateErrors(d, seg, /*refit_samples=*/true);
     const double before = Energy(d, seg, options).total;
     const std::vector<LayerParams> layers = d.layers;

@@ -107,6 +107,8 @@ bool InStack(const std::vector<int>& stack, int layer);
 // A stack is drawable when its bottom layer is opaque and everything above
 // it is semi-transparent and above it in the global order.
 bool Drawable(const Decomposition& d, const std::vector<int>& stack);
+// Puts the layers above a stack's base in the global order (bottom first).
+void SortAbove(const Decomposition& d, std::vector<int>& stack);
 // Region errors (eq. 5.3 per region) from the search or the refit samples,
 // for every visited region whose stack holds one of `layers` (all when
 // empty): the others' stacks did not change.
