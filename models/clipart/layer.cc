@@ -1,5 +1,6 @@
 #include "models/clipart/layer.h"
 
+#include <array>
 #include <cmath>
 #include <memory>
 
@@ -154,10 +155,45 @@ Color Composite(const std::vector<const LayerParams*>& stack, const Eigen::Vecto
   return out;
 }
 
+namespace {
+
+// Calls f(i, colour) for the stack's colour at every sample. Each layer's
+// orientation cosine and sine are taken once, not once per sample: per
+// sample they were a fifth of the polish's time.
+template <typename F>
+void ForEachComposite(const std::vector<const LayerParams*>& stack,
+                      const std::vector<Sample>& samples, F&& f) {
+  DCHECK(!stack.empty());
+  std::vector<std::array<double, 2>> trig(stack.size());
+  for (size_t k = 0; k < stack.size(); ++k) {
+    trig[k] = {std::cos(stack[k]->theta()), std::sin(stack[k]->theta())};
+  }
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const Eigen::Vector2d& q = samples[i].q;
+    Color out = stack[0]->ColorAt(trig[0][0] * q.x() + trig[0][1] * q.y());
+    for (size_t k = 1; k < stack.size(); ++k) {
+      const double s = trig[k][0] * q.x() + trig[k][1] * q.y();
+      const double a = stack[k]->AlphaAt(s);
+      out = a * stack[k]->ColorAt(s) + (1 - a) * out;
+    }
+    f(i, out);
+  }
+}
+
+}  // namespace
+
+std::vector<Color> Composite(const std::vector<const LayerParams*>& stack,
+                             const std::vector<Sample>& samples) {
+  std::vector<Color> out(samples.size());
+  ForEachComposite(stack, samples, [&](size_t i, const Color& c) { out[i] = c; });
+  return out;
+}
+
 double StackError(const std::vector<const LayerParams*>& stack,
                   const std::vector<Sample>& samples) {
   double e = 0;
-  for (const Sample& s : samples) e += (Composite(stack, s.q) - s.color).squaredNorm();
+  ForEachComposite(stack, samples,
+                   [&](size_t i, const Color& c) { e += (c - samples[i].color).squaredNorm(); });
   return samples.empty() ? 0 : e / samples.size();
 }
 

@@ -65,6 +65,9 @@ struct Sample {
 
 // Colour of a stack (bottom opaque layer first) at q.
 Color Composite(const std::vector<const LayerParams*>& stack, const Eigen::Vector2d& q);
+// The same at every sample.
+std::vector<Color> Composite(const std::vector<const LayerParams*>& stack,
+                             const std::vector<Sample>& samples);
 
 // An opaque layer under known semi-transparent layers `above` (may be
 // empty) that best explains the samples: the affine colour field solved by

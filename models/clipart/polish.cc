@@ -92,11 +92,18 @@ class SampledLayers {
       }
     }
   }
-  // StackError of `stack` (bottom opaque first) at the samples.
-  double Error(const Stack& stack) const {
+  // StackError of `stack` (bottom opaque first) at the samples, or infinity
+  // as soon as it is sure to exceed `limit`: the squared errors only add
+  // up, and most of the stacks a region could take are far off, so their
+  // first samples say enough.
+  double Error(const Stack& stack,
+               double limit = std::numeric_limits<double>::infinity()) const {
     if (n_ == 0) return 0;
+    // The margin keeps rounding from rejecting a stack the full sum keeps.
+    const double stop = limit * n_ * (1 + 1e-9);
     double e = 0;
     for (size_t i = 0; i < n_; ++i) {
+      if (e > stop) return std::numeric_limits<double>::infinity();
       const auto& bottom = rgba_[stack[0] * n_ + i];
       double r = bottom[0], g = bottom[1], b = bottom[2];
       for (size_t k = 1; k < stack.size(); ++k) {
@@ -158,9 +165,14 @@ bool RelabelRegions(Decomposition& d, const Segmentation& seg, const SearchOptio
       for (int l : s) {
         if (uses[l] == 1 && InStack(current, l)) weight -= LayerWeight(d.layers[l], o);
       }
-      const double error = sampled.Error(s);
-      const double delta = fidelity_per_error * region.area * (error - d.error[r]) -
-                           simplicity_per_weight * weight;
+      // The error above which s cannot beat the best stack so far.
+      const double scale = fidelity_per_error * region.area;
+      const double limit = scale > 0
+                               ? d.error[r] + (best_delta + simplicity_per_weight * weight) / scale
+                               : std::numeric_limits<double>::infinity();
+      const double error = sampled.Error(s, limit);
+      if (!std::isfinite(error)) return;
+      const double delta = scale * (error - d.error[r]) - simplicity_per_weight * weight;
       if (delta < best_delta) {
         best_delta = delta;
         best = s;
@@ -216,7 +228,7 @@ bool BestStackWithout(const Decomposition& d, const Region& region, bool opaque_
   *best_error = std::numeric_limits<double>::infinity();
   const SampledLayers sampled(d, region.samples);
   auto consider = [&](const Stack& s) {
-    const double e = sampled.Error(s);
+    const double e = sampled.Error(s, *best_error);
     if (e < *best_error) {
       *best_error = e;
       *best = s;

@@ -262,10 +262,7 @@ class Searcher {
   // opaque when its fit leaves no transparency).
   int NewOver(Decomposition& c, int r, const Stack& below) {
     const std::vector<Sample>& samples = seg_.regions[r].samples;
-    std::vector<Color> background;
-    background.reserve(samples.size());
-    const auto stack = c.Layers(below);
-    for (const Sample& s : samples) background.push_back(Composite(stack, s.q));
+    const std::vector<Color> background = Composite(c.Layers(below), samples);
     LayerParams l = FitTransparent(samples, background, o_.lm_iterations);
     if (SolidOver(l, samples)) l.MakeOpaque();
     c.layers.push_back(l);
@@ -284,11 +281,13 @@ class Searcher {
     std::vector<Color> u1, u2, l1, l2, background;
     std::vector<Sample> samples;
     for (const auto* x : {&x1, &x2}) {
-      for (const Sample& s : *x) {
+      const std::vector<Color> under1 = Composite(lower1, *x), under2 = Composite(lower2, *x);
+      for (size_t i = 0; i < x->size(); ++i) {
+        const Sample& s = (*x)[i];
         u1.push_back(p1.At(s.q));
         u2.push_back(p2.At(s.q));
-        l1.push_back(Composite(lower1, s.q));
-        l2.push_back(Composite(lower2, s.q));
+        l1.push_back(under1[i]);
+        l2.push_back(under2[i]);
         samples.push_back(s);
         background.push_back(x == &x1 ? l1.back() : l2.back());
       }
