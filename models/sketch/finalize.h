@@ -10,6 +10,8 @@
 
 #include <vector>
 
+#include <opencv2/core.hpp>
+
 #include "engine/geometry.h"
 #include "engine/status.h"
 #include "models/sketch/graph.h"
@@ -29,6 +31,8 @@ struct FinalizeOptions {
   double tangent_angle_deg = 30;
   // Drop curves shorter than this (px); >= 0.
   double min_curve_length_px = 3;
+  // Move free ends to where the ink ends (FitFreeEndsToInk).
+  bool ends_to_ink = true;
 
   Status Check() const;
 };
@@ -37,6 +41,8 @@ struct FinalCurve {
   Bezier curve;
   std::vector<int> segments;  // initial segment ids (graph edges) it covers
   bool frozen = false;
+  // The curve's first / last point ends a line: no other curve meets it.
+  bool free_start = false, free_end = false;
 };
 
 // `initial_curves[e]` is the fit of segment e before exploration (kept as is
@@ -47,6 +53,14 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
                                        const std::vector<Bezier>& initial_curves,
                                        double max_thickness_px,
                                        const FinalizeOptions& options);
+
+// Moves each free end along the curve's tangent to where the line's ink
+// ends, less the line's half-width there. A skeleton stops about half a
+// width short of a line's end (thinning eats into the cap), and the output
+// is drawn with round caps of the line's width, so the centerline of a
+// round-capped stroke ends half a width inside its ink. `gray` is the
+// drawing (CV_8UC1, paper light), `ink` (CV_8UC1, non-zero on ink) its ink.
+void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<FinalCurve>* curves);
 
 }  // namespace parsimony::models::sketch
 

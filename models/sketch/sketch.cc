@@ -255,6 +255,7 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
   t0 = std::chrono::steady_clock::now();
   result.curves = FinalizeCurves(graph, run.best_state, problem->frozen_edge,
                                  result.initial_segments, max_thickness, options.finalize);
+  if (options.finalize.ends_to_ink) FitFreeEndsToInk(gray, skeleton->ink, &result.curves);
   result.finalize_seconds = Seconds(t0);
   return result;
 }

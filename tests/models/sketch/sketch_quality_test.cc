@@ -23,6 +23,9 @@ struct Outcome {
   double mean_px = 0;
   double junction_recall = 0;
   double shortest_px = 0;
+  // True free ends (a curve's end on no other curve) with an output curve
+  // end within 2 px, and their number.
+  int ends_found = 0, ends_total = 0;
 };
 
 Outcome RunSketch(const Drawing& d, const SketchOptions& options = SketchOptions()) {
@@ -40,6 +43,20 @@ Outcome RunSketch(const Drawing& d, const SketchOptions& options = SketchOptions
   o.curves = curves.size();
   o.mean_px = CompareNetworks(d.curves, curves).mean_px;
   o.junction_recall = JunctionRecall(d.junctions, curves, 2.0);
+  for (const Bezier& truth : d.curves) {
+    for (const Vec2& end : {truth.front(), truth.back()}) {
+      bool at_junction = false;
+      for (const auto& j : d.junctions) at_junction |= (j.position - end).norm() < 1.5;
+      if (at_junction) continue;
+      ++o.ends_total;
+      for (const Bezier& c : curves) {
+        if ((c.front() - end).norm() <= 2.0 || (c.back() - end).norm() <= 2.0) {
+          ++o.ends_found;
+          break;
+        }
+      }
+    }
+  }
   return o;
 }
 
@@ -59,11 +76,15 @@ TEST_P(ThicknessTest, AccurateAtEveryThickness) {
   const Drawing d = GenerateDrawing(o);
   const Outcome out = RunSketch(d);
   std::printf("thickness %d px: %zu curves (truth %zu), mean distance %.3f px, "
-              "junction recall %.2f\n",
-              GetParam(), out.curves, static_cast<size_t>(d.num_chains), out.mean_px, out.junction_recall);
+              "junction recall %.2f, free ends within 2 px %d of %d\n",
+              GetParam(), out.curves, static_cast<size_t>(d.num_chains), out.mean_px,
+              out.junction_recall, out.ends_found, out.ends_total);
   EXPECT_LE(out.mean_px, 0.6);
   EXPECT_NEAR(static_cast<double>(out.curves), static_cast<double>(static_cast<size_t>(d.num_chains)),
               0.2 * static_cast<size_t>(d.num_chains));
+  // Ends where the ink ends: without FitFreeEndsToInk, 7 of 17 at 24 px
+  // and 12 of 18 at 4 px (the skeleton stops half a width short).
+  EXPECT_GE(out.ends_found, 0.9 * out.ends_total);
 }
 
 INSTANTIATE_TEST_SUITE_P(Fig412, ThicknessTest, ::testing::Values(1, 2, 4, 8, 12, 16, 24));
