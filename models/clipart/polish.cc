@@ -722,7 +722,12 @@ bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const Sea
 void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                  bool any_pair) {
   std::vector<const std::vector<Sample>*> samples;
-  for (const Region& region : seg.regions) samples.push_back(&region.samples);
+  std::vector<double> areas;
+  for (const Region& region : seg.regions) {
+    samples.push_back(&region.samples);
+    areas.push_back(static_cast<double>(region.area));
+  }
+  // Refits weigh samples by the pixels they stand for, as U does.
   // Each trial costs a refit: only the pairs whose merge looks best before
   // refitting (the kept layer's gradient extended over the other's domain)
   // are refitted.
@@ -770,7 +775,7 @@ void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions&
                      [](const Trial& x, const Trial& y) { return x.unfitted < y.unfitted; });
     for (size_t i = 0; i < trials.size() && i < kRefitsPerRound; ++i) {
       Trial& t = trials[i];
-      RefitLayers(t.c.layers, {t.kept}, t.c.stacks, samples, 2 * o.lm_iterations);
+      RefitLayers(t.c.layers, {t.kept}, t.c.stacks, samples, 2 * o.lm_iterations, &areas);
       UpdateErrors(t.c, seg, /*refit_samples=*/false, {t.kept});
       const double e = Energy(t.c, seg, o).total;
       if (e < best) {

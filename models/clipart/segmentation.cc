@@ -15,37 +15,90 @@ namespace {
 
 // Regions of 4-connected pixels whose neighbours differ by at most `tol` in
 // every channel (floating range: the colour may drift along a gradient).
+//
+// Pairwise steps alone leak: an anti-aliased edge, or a shape's tip that
+// fades over several pixels, offers a path of small steps from one colour
+// to the other, and one such path joins two layers' regions (on a generated
+// clipart, a pink shape seen through two semi-transparent layers joined the
+// layers' own regions). So a pixel one of whose 8 neighbours differs by
+// more than `tol` is an edge pixel, and regions grow over the other, smooth
+// pixels first; a path now leaks only where colours blend over more than
+// contrast / tol pixels. Edge pixels then join, over at most kEdgeDepth
+// steps, the neighbouring region closest in colour, so that regions keep
+// their extent (the merge of thin regions after this measures it: left as
+// strips of their own, edge pixels made a shape's tip too thin to keep);
+// edge pixels farther from any smooth pixel (noise, steep ramps) grow among
+// themselves as before.
 cv::Mat GrowRegions(const cv::Mat& image, int tol) {
+  // An anti-aliased edge marks the pixels on both sides of its blend: a
+  // band about three pixels wide.
+  constexpr int kEdgeDepth = 3;
   const int w = image.cols, h = image.rows, ch = image.channels();
   cv::Mat labels(h, w, CV_32S, cv::Scalar(-1));
-  std::vector<int> queue;
-  int next = 0;
-  auto close = [&](int a, int b) {
+  auto distance = [&](int a, int b) {
     const uint8_t* pa = image.data + static_cast<size_t>(a) * ch;
     const uint8_t* pb = image.data + static_cast<size_t>(b) * ch;
-    for (int c = 0; c < ch; ++c) {
-      if (std::abs(int{pa[c]} - int{pb[c]}) > tol) return false;
-    }
-    return true;
+    int d = 0;
+    for (int c = 0; c < ch; ++c) d = std::max(d, std::abs(int{pa[c]} - int{pb[c]}));
+    return d;
   };
-  int* lab = labels.ptr<int>();
-  for (int start = 0; start < w * h; ++start) {
-    if (lab[start] >= 0) continue;
-    lab[start] = next;
-    queue.assign(1, start);
-    for (size_t head = 0; head < queue.size(); ++head) {
-      const int p = queue[head], x = p % w, y = p / w;
-      const int nb[4] = {x > 0 ? p - 1 : -1, x + 1 < w ? p + 1 : -1, y > 0 ? p - w : -1,
-                         y + 1 < h ? p + w : -1};
-      for (int q : nb) {
-        if (q >= 0 && lab[q] < 0 && close(p, q)) {
-          lab[q] = next;
-          queue.push_back(q);
+  auto neighbours4 = [&](int p, int nb[4]) {
+    const int x = p % w, y = p / w;
+    nb[0] = x > 0 ? p - 1 : -1;
+    nb[1] = x + 1 < w ? p + 1 : -1;
+    nb[2] = y > 0 ? p - w : -1;
+    nb[3] = y + 1 < h ? p + w : -1;
+  };
+  std::vector<uint8_t> edge(static_cast<size_t>(w) * h, 0);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const int p = y * w + x;
+      for (int ny = std::max(0, y - 1); ny <= std::min(h - 1, y + 1) && !edge[p]; ++ny) {
+        for (int nx = std::max(0, x - 1); nx <= std::min(w - 1, x + 1); ++nx) {
+          if (distance(p, ny * w + nx) > tol) edge[p] = 1;
         }
       }
     }
-    ++next;
   }
+  int* lab = labels.ptr<int>();
+  int next = 0;
+  std::vector<int> queue;
+  auto grow = [&](uint8_t kind) {
+    for (int start = 0; start < w * h; ++start) {
+      if (lab[start] >= 0 || edge[start] != kind) continue;
+      lab[start] = next;
+      queue.assign(1, start);
+      for (size_t head = 0; head < queue.size(); ++head) {
+        int nb[4];
+        neighbours4(queue[head], nb);
+        for (int q : nb) {
+          if (q >= 0 && lab[q] < 0 && edge[q] == kind && distance(queue[head], q) <= tol) {
+            lab[q] = next;
+            queue.push_back(q);
+          }
+        }
+      }
+      ++next;
+    }
+  };
+  grow(0);
+  for (int depth = 0; depth < kEdgeDepth; ++depth) {
+    std::vector<std::pair<int, int>> joins;
+    for (int p = 0; p < w * h; ++p) {
+      if (lab[p] >= 0) continue;
+      int nb[4], best = -1, best_d = 1 << 30;
+      neighbours4(p, nb);
+      for (int q : nb) {
+        if (q >= 0 && lab[q] >= 0 && distance(p, q) < best_d) {
+          best_d = distance(p, q);
+          best = lab[q];
+        }
+      }
+      if (best >= 0) joins.emplace_back(p, best);
+    }
+    for (const auto& [p, l] : joins) lab[p] = l;
+  }
+  grow(1);
   return labels;
 }
 
@@ -182,14 +235,22 @@ std::vector<XJunction> FindXJunctions(const Segmentation& seg) {
   const int w = labels.cols, h = labels.rows;
   const cv::Mat boundary = NotBoundary(labels);
   std::map<std::array<int, 4>, cv::Point> found;
-  for (int y = 2; y + 2 < h; ++y) {
-    for (int x = 2; x + 2 < w; ++x) {
+  // The window reaches 4 px from the point: the region growing hands the
+  // thin tips of regions at a crossing (all edge pixels) to their
+  // neighbours, so the four regions meet a few pixels apart (with 2 px, a
+  // generated clipart's shape lost both its X-junctions and came out
+  // semi-transparent; over 50 generated cliparts 4 px gave 88 of 95
+  // opacities within 0.05 against 82 with 2 px, the true layer count on 46
+  // against 47).
+  constexpr int R = 4;
+  for (int y = R; y + R < h; ++y) {
+    for (int x = R; x + R < w; ++x) {
       if (boundary.at<uint8_t>(y, x)) continue;
       std::array<int, 4> set{};
       int n = 0;
       bool more = false;
-      for (int dy = -2; dy <= 2 && !more; ++dy) {
-        for (int dx = -2; dx <= 2; ++dx) {
+      for (int dy = -R; dy <= R && !more; ++dy) {
+        for (int dx = -R; dx <= R; ++dx) {
           const int l = labels.at<int>(y + dy, x + dx);
           if (std::find(set.begin(), set.begin() + n, l) != set.begin() + n) continue;
           if (n == 4) {

@@ -107,13 +107,13 @@ const ClipartSpec kSpecs[10] = {{256, 1, 1}, {288, 2, 1}, {320, 2, 2}, {256, 3, 
                                 {320, 3, 2}, {288, 2, 3}, {384, 4, 1}, {320, 3, 3}, {352, 4, 3}};
 
 // Issue 8 asks: SSIM >= 0.98 on all ten, the exact layer count on 8 of 10,
-// every semi-transparent layer found with its opacity within 0.05. SSIM and
-// count are met (the count on all ten); the opacity falls short on one of
-// 19, where the segmentation joins regions across a faint edge
-// (docs/clipart.md), and its bound below is what the method holds today,
-// so that a regression shows. The search must also reach an energy no higher
-// than the true layers' (on the same segmentation) on 8 of 10: below that,
-// what is lost is the search's, not the energy's.
+// every semi-transparent layer found with its opacity within 0.05. All are
+// met (the count on all ten; asserted on 9 so that one unlucky change of
+// the generator does not hide behind the issue's 8). Held-out seeds
+// (PARSIMONY_CLIPART_SEED=300, 500, 700, 900) fall short of every opacity:
+// 69 of 76 (docs/clipart.md). The search must also reach an energy no
+// higher than the true layers' (on the same segmentation) on 8 of 10: below
+// that, what is lost is the search's, not the energy's.
 TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
   io::TempDir dir;
   // PARSIMONY_CLIPART_SEED=N draws the ten from seeds N..N+9 instead (the
@@ -206,7 +206,7 @@ TEST(ClipartQualityTest, RecoversLayersOfGeneratedCliparts) {
   EXPECT_GE(count_equal, 9);
   EXPECT_EQ(transparent_total, 19);
   EXPECT_EQ(transparent_found, 19);
-  EXPECT_GE(opacity_close, 18);
+  EXPECT_EQ(opacity_close, 19);
   EXPECT_GE(energy_reached, 8);
 }
 
