@@ -419,14 +419,22 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
 
 void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<FinalCurve>* curves) {
   CHECK(gray.type() == CV_8UC1 && ink.type() == CV_8UC1 && gray.size() == ink.size());
+  // Pixel (i, j) covers [i, i + 1) x [j, j + 1): its centre is at +0.5
+  // (engine/README.md).
+  auto pixel = [](const Vec2& p, int* x, int* y) {
+    *x = static_cast<int>(std::floor(p.x()));
+    *y = static_cast<int>(std::floor(p.y()));
+  };
   auto on_ink = [&](const Vec2& p) {
-    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    int x, y;
+    pixel(p, &x, &y);
     return x >= 0 && y >= 0 && x < ink.cols && y < ink.rows && ink.at<uint8_t>(y, x) != 0;
   };
-  auto level = [&](const Vec2& p) {  // bilinear; the border repeats
-    const double x = std::clamp(p.x(), 0.0, gray.cols - 1.0), y = std::clamp(p.y(), 0.0, gray.rows - 1.0);
-    const int x0 = std::min(static_cast<int>(x), gray.cols - 2 < 0 ? 0 : gray.cols - 2);
-    const int y0 = std::min(static_cast<int>(y), gray.rows - 2 < 0 ? 0 : gray.rows - 2);
+  auto level = [&](const Vec2& p) {  // bilinear between pixel centres; the border repeats
+    const double x = std::clamp(p.x() - 0.5, 0.0, gray.cols - 1.0);
+    const double y = std::clamp(p.y() - 0.5, 0.0, gray.rows - 1.0);
+    const int x0 = std::min(static_cast<int>(x), std::max(0, gray.cols - 2));
+    const int y0 = std::min(static_cast<int>(y), std::max(0, gray.rows - 2));
     const int x1 = std::min(x0 + 1, gray.cols - 1), y1 = std::min(y0 + 1, gray.rows - 1);
     const double fx = x - x0, fy = y - y0;
     return (1 - fy) * ((1 - fx) * gray.at<uint8_t>(y0, x0) + fx * gray.at<uint8_t>(y0, x1)) +
@@ -437,7 +445,8 @@ void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<Final
   cv::Mat dist;
   cv::distanceTransform(ink, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
   auto to_paper = [&](const Vec2& p) {
-    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    int x, y;
+    pixel(p, &x, &y);
     return x >= 0 && y >= 0 && x < ink.cols && y < ink.rows ? double{dist.at<float>(y, x)} : 0.0;
   };
   constexpr double kStep = 0.25;
@@ -493,7 +502,10 @@ void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<Final
       if (halves.empty()) continue;
       std::sort(halves.begin(), halves.end());
       const double half_width = std::min(halves[halves.size() * 3 / 4], widest + 0.5);
-      const double move = std::clamp(ink_end - half_width, -half_width, ink_end);
+      // Back by at most half a width, and a quarter of the curve, so that a
+      // short stroke cannot turn over.
+      const double move =
+          std::clamp(ink_end - half_width, -std::min(half_width, 0.25 * length), ink_end);
       std::vector<Vec2>& cp = c.mutable_control_points();
       (at_end ? cp.back() : cp.front()) += move * d;
     }

@@ -23,7 +23,7 @@ struct Outcome {
   double mean_px = 0;
   double junction_recall = 0;
   double shortest_px = 0;
-  // True free ends (a curve's end on no other curve) with an output curve
+  // True free ends (a chain's end on no other curve) with an output curve
   // end within 2 px, and their number.
   int ends_found = 0, ends_total = 0;
 };
@@ -43,10 +43,17 @@ Outcome RunSketch(const Drawing& d, const SketchOptions& options = SketchOptions
   o.curves = curves.size();
   o.mean_px = CompareNetworks(d.curves, curves).mean_px;
   o.junction_recall = JunctionRecall(d.junctions, curves, 2.0);
-  for (const Bezier& truth : d.curves) {
-    for (const Vec2& end : {truth.front(), truth.back()}) {
+  for (size_t i = 0; i < d.curves.size(); ++i) {
+    for (const Vec2& end : {d.curves[i].front(), d.curves[i].back()}) {
+      // Not free: a T-junction's start, or the joint of two pieces of a
+      // chain.
       bool at_junction = false;
       for (const auto& j : d.junctions) at_junction |= (j.position - end).norm() < 1.5;
+      for (size_t k = 0; k < d.curves.size(); ++k) {
+        if (k == i) continue;
+        at_junction |= (d.curves[k].front() - end).norm() < 1e-6 ||
+                       (d.curves[k].back() - end).norm() < 1e-6;
+      }
       if (at_junction) continue;
       ++o.ends_total;
       for (const Bezier& c : curves) {
@@ -88,6 +95,33 @@ TEST_P(ThicknessTest, AccurateAtEveryThickness) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Fig412, ThicknessTest, ::testing::Values(1, 2, 4, 8, 12, 16, 24));
+
+// Issue 12: free ends within 2 px of where the true curves end, at widths
+// and on drawings the thickness test does not hold (three seeds a width,
+// curves of up to two pieces). Not below 6 px: OpenCV draws anti-aliased
+// strokes of 1-3 px 1.5-2.5 px wider than asked, with caps that do not grow
+// with them, so the true end lies about a pixel inside where a round cap
+// of the drawn width puts it (51 of 59 and 52 of 58 ends at 1 and 3 px);
+// on round-capped strokes drawn by rsvg the ends' median error along the
+// stroke is 0.1-0.15 px at 2-24 px (docs/BENCHMARKS.md).
+class FreeEndsTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(FreeEndsTest, EndWhereTheInkEnds) {
+  int found = 0, total = 0;
+  for (uint64_t seed : {11, 12, 13}) {
+    DrawingOptions o = Base(seed * 100 + GetParam());
+    o.thickness = GetParam();
+    o.max_pieces = 2;
+    const Drawing d = GenerateDrawing(o);
+    const Outcome out = RunSketch(d);
+    found += out.ends_found;
+    total += out.ends_total;
+  }
+  std::printf("width %d px: free ends within 2 px %d of %d\n", GetParam(), found, total);
+  EXPECT_GE(found, 0.9 * total);
+}
+
+INSTANTIATE_TEST_SUITE_P(Widths, FreeEndsTest, ::testing::Values(6, 10, 16, 20));
 
 TEST(SketchQualityTest, SketchyStrokes) {
   // Each curve drawn as 2 to 5 jittered, overlapping strokes (Fig. 4.10).
