@@ -175,5 +175,54 @@ TEST(SketchQualityTest, JunctionsAreMetAndNoTinyCurves) {
   EXPECT_GE(recalled / junctions, 0.95);
 }
 
+// Issue 12: two strokes with a visible white gap between them stay two
+// curves. Pairs of gently curved strokes of 2-12 px, the gap between their
+// ink 3-10 px (OpenCV's anti-aliased strokes of w px come out about w + 1.5
+// px wide, which the spacing allows for). A pair is kept apart when each
+// stroke has an output curve within 1.5 px along 90 % of its length; one
+// curve between them would be at least 3.5 px from both.
+TEST(SketchQualityTest, SeparatedParallelStrokesStayApart) {
+  int pairs = 0, apart = 0;
+  for (int width : {2, 4, 8, 12}) {
+    cv::Mat image(600, 512, CV_8UC1, cv::Scalar(255));
+    std::vector<Bezier> strokes;
+    const int gaps[] = {3, 4, 5, 6, 7, 8, 10};
+    for (int i = 0; i < 7; ++i) {
+      const double y = 40 + i * 78 + 0.37 * width;  // not on the pixel grid
+      const double spacing = gaps[i] + width + 1.5;
+      for (int k = 0; k < 2; ++k) {
+        const double yy = y + k * spacing;
+        strokes.push_back(Bezier({Vec2(40, yy), Vec2(180, yy - 14), Vec2(330, yy - 14),
+                                  Vec2(470, yy + 4)}));
+        parsimony::testing::DrawCurve(strokes.back(), width, cv::Scalar(0), &image);
+      }
+    }
+    SerialExecutor executor;
+    auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
+    ASSERT_TRUE(result.ok()) << result.status().ToString();
+    std::vector<Vec2> out;
+    for (const auto& c : result->curves) {
+      for (const Vec2& p : c.curve.Sample(200)) out.push_back(p);
+    }
+    auto followed = [&](const Bezier& stroke) {
+      int near = 0;
+      const std::vector<Vec2> samples = stroke.Sample(100);
+      for (const Vec2& p : samples) {
+        double best = 1e9;
+        for (const Vec2& q : out) best = std::min(best, (p - q).norm());
+        near += best <= 1.5;
+      }
+      return near >= 0.9 * samples.size();
+    };
+    int kept = 0;
+    for (int i = 0; i < 7; ++i) kept += followed(strokes[2 * i]) && followed(strokes[2 * i + 1]);
+    std::printf("width %d px: %d of 7 pairs kept apart, %zu curves\n", width, kept,
+                result->curves.size());
+    pairs += 7;
+    apart += kept;
+  }
+  EXPECT_GE(apart, 0.9 * pairs);
+}
+
 }  // namespace
 }  // namespace parsimony::models::sketch
