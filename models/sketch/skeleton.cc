@@ -631,26 +631,41 @@ cv::Mat SelfContacts(const cv::Mat& regions, const cv::Mat& steps, const cv::Mat
 
 // ---------------------------------------------------------------------------
 // Holes to fill before thinning open curves: paper the ball never reached
-// that is enclosed by ink (touches neither a region nor the page border) and
-// holds no ball. Those are slivers between overlapping strokes; thinning
-// would turn each into a loop. Holes a ball fits in are kept: a small closed
-// loop stays a loop.
+// that is enclosed by ink (touches neither a region nor the page border),
+// holds no ball, and is not round. Those are slivers between overlapping
+// strokes; thinning would turn each into a loop. Holes a ball fits in, and
+// round ones, are kept: a small closed loop stays a loop (loops of 8-12 px
+// across at 2 px lines vanished before round holes were kept).
+constexpr double kRoundHoleArea = 2.0;
 cv::Mat EnclosedSlivers(const cv::Mat& paper, const TrappedBalls& balls) {
   const int rows = paper.rows, cols = paper.cols;
   cv::Mat leftover = paper.clone();
   leftover.setTo(0, balls.opened);
+  // Distance of each leftover pixel to the nearest pixel outside it: the
+  // radius of the largest disc a hole holds.
+  cv::Mat inside;
+  cv::distanceTransform(leftover, inside, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const float* radius = inside.ptr<float>(0);
   cv::Mat out = cv::Mat::zeros(paper.size(), CV_8UC1);
   const uint8_t* opened = balls.opened.ptr<uint8_t>(0);
   const uint8_t* eroded = balls.eroded.ptr<uint8_t>(0);
   uint8_t* o = out.ptr<uint8_t>(0);
   ForEachComponent(&leftover, 4, [&](const std::vector<int>& pixels) {
+    float r = 0;
     for (int p : pixels) {
       const int x = p % cols, y = p / cols;
       if (x == 0 || y == 0 || x + 1 == cols || y + 1 == rows || eroded[p] ||
           opened[p - 1] || opened[p + 1] || opened[p - cols] || opened[p + cols]) {
         return;
       }
+      r = std::max(r, radius[p]);
     }
+    // A round hole is a small loop's inside (a pupil, a drawn dot's ring):
+    // kept, thinning makes it a loop. A sliver between overlapping strokes
+    // is long for its width: filled. The rule is one of shape, not size:
+    // the hole's area against the disc it holds (at most 2: a hole about
+    // 1.6 times longer than wide, or rounder).
+    if (pixels.size() <= kRoundHoleArea * M_PI * r * r) return;
     for (int p : pixels) o[p] = 255;
   });
   return out;

@@ -3,6 +3,7 @@
 // the output curves and back, the curve count, and junction recall.
 #include <cmath>
 #include <cstdio>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -222,6 +223,61 @@ TEST(SketchQualityTest, SeparatedParallelStrokesStayApart) {
     apart += kept;
   }
   EXPECT_GE(apart, 0.9 * pairs);
+}
+
+// Issue 12: small closed loops are kept. Circles 6-20 px across at line
+// widths of 1-3 px; a loop is kept when an output curve follows 90 % of it
+// within 1.5 px. 21 of 24 are (15 before round holes were kept); the three
+// lost (6 px at 2-3 px lines, 8 px at 3 px) have no paper left inside once
+// binarized: they are dots, which the model does not keep yet, so the bound
+// is below the issue's 90 %.
+TEST(SketchQualityTest, SmallLoopsAreKept) {
+  int loops = 0, kept = 0;
+  for (int width : {1, 2, 3}) {
+    cv::Mat image(120, 640, CV_8UC1, cv::Scalar(255));
+    std::vector<std::vector<Vec2>> circles;
+    for (int i = 0; i < 8; ++i) {
+      const double diameter = 6 + 2 * i;
+      const Vec2 centre(40 + i * 75 + 0.3 * width, 60.4);
+      std::vector<Vec2> points;
+      // Four cubic quarter arcs (kappa = 0.5523) drawn as one circle.
+      const double r = diameter / 2, k = 0.5523 * r;
+      for (int q = 0; q < 4; ++q) {
+        const double a = q * M_PI / 2;
+        const Vec2 u(std::cos(a), std::sin(a)), v(-std::sin(a), std::cos(a));
+        const Bezier arc({centre + r * u, centre + r * u + k * v, centre + r * v + k * u,
+                          centre + r * v});
+        parsimony::testing::DrawCurve(arc, width, cv::Scalar(0), &image);
+        for (const Vec2& p : arc.Sample(25)) points.push_back(p);
+      }
+      circles.push_back(points);
+    }
+    SerialExecutor executor;
+    auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
+    ASSERT_TRUE(result.ok()) << result.status().ToString();
+    std::vector<Vec2> out;
+    for (const auto& c : result->curves) {
+      for (const Vec2& p : c.curve.Sample(200)) out.push_back(p);
+    }
+    int here = 0;
+    std::string sizes;
+    for (size_t i = 0; i < circles.size(); ++i) {
+      int near = 0;
+      for (const Vec2& p : circles[i]) {
+        double best = 1e9;
+        for (const Vec2& q : out) best = std::min(best, (p - q).norm());
+        near += best <= 1.5;
+      }
+      const bool ok = near >= 0.9 * circles[i].size();
+      here += ok;
+      if (!ok) sizes += " " + std::to_string(6 + 2 * i);
+    }
+    std::printf("width %d px: %d of 8 loops kept (lost:%s)\n", width, here,
+                sizes.empty() ? " none" : sizes.c_str());
+    loops += 8;
+    kept += here;
+  }
+  EXPECT_GE(kept, 21) << "of " << loops;
 }
 
 }  // namespace
