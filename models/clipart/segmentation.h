@@ -6,7 +6,10 @@
 // joins its 4-neighbour's region when their colours differ by at most
 // `color_tolerance` in every channel. On flat-shaded and gradient-filled art
 // this keeps a whole linear gradient in one region (a colour quantization
-// cuts it into bands, each of which would need its own layer); mean shift
+// cuts it into bands, each of which would need its own layer). Smooth
+// pixels (all 8 neighbours within the tolerance) grow first, and edge
+// pixels join the closest region after, so that a chain of small steps
+// along an anti-aliased edge does not join two regions. Mean shift
 // (OpenCV's pyrMeanShiftFiltering, `mean_shift`) smooths photographs first.
 // Regions too small or too thin to hold a pixel after erosion (anti-aliased
 // edges, noise) merge into their most similar neighbour.
