@@ -176,6 +176,30 @@ TEST(SketchQualityTest, JunctionsAreMetAndNoTinyCurves) {
   EXPECT_GE(recalled / junctions, 0.95);
 }
 
+// Points along every output curve of `image` (default options).
+std::vector<Vec2> OutputSamples(const cv::Mat& image) {
+  SerialExecutor executor;
+  auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
+  EXPECT_TRUE(result.ok()) << result.status().ToString();
+  std::vector<Vec2> out;
+  if (!result.ok()) return out;
+  for (const auto& c : result->curves) {
+    for (const Vec2& p : c.curve.Sample(200)) out.push_back(p);
+  }
+  return out;
+}
+
+// Whether output samples `out` follow 90 % of `points` within 1.5 px.
+bool Followed(const std::vector<Vec2>& points, const std::vector<Vec2>& out) {
+  int near = 0;
+  for (const Vec2& p : points) {
+    double best = 1e9;
+    for (const Vec2& q : out) best = std::min(best, (p - q).norm());
+    near += best <= 1.5;
+  }
+  return near >= 0.9 * points.size();
+}
+
 // Issue 12: two strokes with a visible white gap between them stay two
 // curves. Pairs of gently curved strokes of 2-12 px, the gap between their
 // ink 3-10 px (OpenCV's anti-aliased strokes of w px come out about w + 1.5
@@ -198,27 +222,11 @@ TEST(SketchQualityTest, SeparatedParallelStrokesStayApart) {
         parsimony::testing::DrawCurve(strokes.back(), width, cv::Scalar(0), &image);
       }
     }
-    SerialExecutor executor;
-    auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
-    ASSERT_TRUE(result.ok()) << result.status().ToString();
-    std::vector<Vec2> out;
-    for (const auto& c : result->curves) {
-      for (const Vec2& p : c.curve.Sample(200)) out.push_back(p);
-    }
-    auto followed = [&](const Bezier& stroke) {
-      int near = 0;
-      const std::vector<Vec2> samples = stroke.Sample(100);
-      for (const Vec2& p : samples) {
-        double best = 1e9;
-        for (const Vec2& q : out) best = std::min(best, (p - q).norm());
-        near += best <= 1.5;
-      }
-      return near >= 0.9 * samples.size();
-    };
+    const std::vector<Vec2> out = OutputSamples(image);
+    auto followed = [&](const Bezier& stroke) { return Followed(stroke.Sample(100), out); };
     int kept = 0;
     for (int i = 0; i < 7; ++i) kept += followed(strokes[2 * i]) && followed(strokes[2 * i + 1]);
-    std::printf("width %d px: %d of 7 pairs kept apart, %zu curves\n", width, kept,
-                result->curves.size());
+    std::printf("width %d px: %d of 7 pairs kept apart\n", width, kept);
     pairs += 7;
     apart += kept;
   }
@@ -252,23 +260,11 @@ TEST(SketchQualityTest, SmallLoopsAreKept) {
       }
       circles.push_back(points);
     }
-    SerialExecutor executor;
-    auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
-    ASSERT_TRUE(result.ok()) << result.status().ToString();
-    std::vector<Vec2> out;
-    for (const auto& c : result->curves) {
-      for (const Vec2& p : c.curve.Sample(200)) out.push_back(p);
-    }
+    const std::vector<Vec2> out = OutputSamples(image);
     int here = 0;
     std::string sizes;
     for (size_t i = 0; i < circles.size(); ++i) {
-      int near = 0;
-      for (const Vec2& p : circles[i]) {
-        double best = 1e9;
-        for (const Vec2& q : out) best = std::min(best, (p - q).norm());
-        near += best <= 1.5;
-      }
-      const bool ok = near >= 0.9 * circles[i].size();
+      const bool ok = Followed(circles[i], out);
       here += ok;
       if (!ok) sizes += " " + std::to_string(6 + 2 * i);
     }
