@@ -89,8 +89,10 @@ cv::Mat GrowRegions(const cv::Mat& image, int tol) {
       int nb[4], best = -1, best_d = 1 << 30;
       neighbours4(p, nb);
       for (int q : nb) {
-        if (q >= 0 && lab[q] >= 0 && distance(p, q) < best_d) {
-          best_d = distance(p, q);
+        if (q < 0 || lab[q] < 0) continue;
+        const int dq = distance(p, q);
+        if (dq < best_d) {
+          best_d = dq;
           best = lab[q];
         }
       }

@@ -643,8 +643,7 @@ cv::Mat EnclosedSlivers(const cv::Mat& paper, const TrappedBalls& balls) {
   leftover.setTo(0, balls.opened);
   // Distance of each leftover pixel to the nearest pixel outside it: the
   // radius of the largest disc a hole holds.
-  cv::Mat inside;
-  cv::distanceTransform(leftover, inside, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  const cv::Mat inside = DistanceToBackground(leftover);
   const float* radius = inside.ptr<float>(0);
   cv::Mat out = cv::Mat::zeros(paper.size(), CV_8UC1);
   const uint8_t* opened = balls.opened.ptr<uint8_t>(0);
