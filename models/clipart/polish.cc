@@ -413,8 +413,8 @@ bool OneLayerOverBoth(const std::vector<Sample>& samples, const std::vector<Colo
 // best re-expression if it lowers U; returns whether it did.
 bool ReexpressOpaque(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                      const std::vector<bool>& opaque_only) {
-  std::vector<const std::vector<Sample>*> samples;
-  for (const Region& region : seg.regions) samples.push_back(&region.samples);
+  const std::vector<const std::vector<Sample>*> samples =
+      SamplesOf(seg, /*refit_samples=*/false).samples;
   double best_energy = Energy(d, seg, o).total;
   std::optional<Decomposition> best;
   constexpr size_t kRefits = 8;
@@ -721,12 +721,7 @@ bool ReorderSemiTransparent(Decomposition& d, const Segmentation& seg, const Sea
 // same gradient; this is where simplicity gets them back.
 void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                  bool any_pair) {
-  std::vector<const std::vector<Sample>*> samples;
-  std::vector<double> areas;
-  for (const Region& region : seg.regions) {
-    samples.push_back(&region.samples);
-    areas.push_back(static_cast<double>(region.area));
-  }
+  const RegionSamples samples = SamplesOf(seg, /*refit_samples=*/false);
   // Refits weigh samples by the pixels they stand for, as U does.
   // Each trial costs a refit: only the pairs whose merge looks best before
   // refitting (the kept layer's gradient extended over the other's domain)
@@ -775,7 +770,8 @@ void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions&
                      [](const Trial& x, const Trial& y) { return x.unfitted < y.unfitted; });
     for (size_t i = 0; i < trials.size() && i < kRefitsPerRound; ++i) {
       Trial& t = trials[i];
-      RefitLayers(t.c.layers, {t.kept}, t.c.stacks, samples, 2 * o.lm_iterations, &areas);
+      RefitLayers(t.c.layers, {t.kept}, t.c.stacks, samples.samples, 2 * o.lm_iterations,
+                  &samples.areas);
       UpdateErrors(t.c, seg, /*refit_samples=*/false, {t.kept});
       const double e = Energy(t.c, seg, o).total;
       if (e < best) {
@@ -793,12 +789,7 @@ void MergeLayers(Decomposition& d, const Segmentation& seg, const SearchOptions&
 // domain, drop what no region uses, merge layers; while U falls.
 void PolishDecomposition(Decomposition& d, const Segmentation& seg, const SearchOptions& o,
                          const std::vector<bool>& opaque_only) {
-  std::vector<const std::vector<Sample>*> samples;
-  std::vector<double> areas;
-  for (const Region& region : seg.regions) {
-    samples.push_back(&region.samples);
-    areas.push_back(static_cast<double>(region.area));
-  }
+  const RegionSamples samples = SamplesOf(seg, /*refit_samples=*/false);
   OpaqueFirst(d);
   double energy = Energy(d, seg, o).total;
   for (int round = 0; round < 8; ++round) {
@@ -825,7 +816,7 @@ void PolishDecomposition(Decomposition& d, const Segmentation& seg, const Search
     // a refit only where U falls at once lost emoji up to 0.014 SSIM: a
     // refit that costs a little lets the merges after it gain more.)
     Decomposition unfitted = c;
-    RefitLayers(c.layers, all, c.stacks, samples, o.lm_iterations, &areas);
+    RefitLayers(c.layers, all, c.stacks, samples.samples, o.lm_iterations, &samples.areas);
     UpdateErrors(c, seg, /*refit_samples=*/false);
     MergeLayers(c, seg, o, /*any_pair=*/true);
     OpaqueFirst(c);

@@ -336,9 +336,8 @@ class Searcher {
       }
     }
     if (free.empty()) return;
-    std::vector<const std::vector<Sample>*> samples;
-    for (const Region& region : seg_.regions) samples.push_back(&region.samples);
-    RefitLayers(c.layers, free, c.stacks, samples, std::max(2, o_.lm_iterations / 2));
+    RefitLayers(c.layers, free, c.stacks, SamplesOf(seg_, /*refit_samples=*/false).samples,
+                std::max(2, o_.lm_iterations / 2));
     UpdateErrors(c, seg_, /*refit_samples=*/false, free);
   }
 
@@ -441,6 +440,15 @@ bool Drawable(const Decomposition& d, const std::vector<int>& s) {
     last = p;
   }
   return true;
+}
+
+RegionSamples SamplesOf(const Segmentation& seg, bool refit_samples) {
+  RegionSamples out;
+  for (const Region& region : seg.regions) {
+    out.samples.push_back(refit_samples ? &region.refit_samples : &region.samples);
+    out.areas.push_back(static_cast<double>(region.area));
+  }
+  return out;
 }
 
 void SortAbove(const Decomposition& d, std::vector<int>& s) {
@@ -597,12 +605,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
 
   // Final joint refit of every layer on the denser samples, then layers
   // whose opacity reached 1 become opaque (5.1: above 0.999).
-  std::vector<const std::vector<Sample>*> samples;
-  std::vector<double> areas;
-  for (const Region& region : seg.regions) {
-    samples.push_back(&region.refit_samples);
-    areas.push_back(static_cast<double>(region.area));
-  }
+  const RegionSamples refit = SamplesOf(seg, /*refit_samples=*/true);
   std::vector<int> all;
   for (size_t l = 0; l < d.layers.size(); ++l) all.push_back(static_cast<int>(l));
   {
@@ -614,7 +617,7 @@ StatusOr<SearchResult> SearchLayers(const Segmentation& seg, const SearchOptions
     UpdateErrors(d, seg, /*refit_samples=*/true);
     const double before = Energy(d, seg, options).total;
     const std::vector<LayerParams> layers = d.layers;
-    RefitLayers(d.layers, all, d.stacks, samples, 30, &areas);
+    RefitLayers(d.layers, all, d.stacks, refit.samples, 30, &refit.areas);
     UpdateErrors(d, seg, /*refit_samples=*/true);
     if (!(Energy(d, seg, options).total <= before)) d.layers = layers;
   }

@@ -118,6 +118,13 @@ void UpdateErrors(Decomposition& d, const Segmentation& seg, bool refit_samples,
 void RemoveLayer(Decomposition& d, int id);
 // Removes the layers no stack shows.
 void DropUnused(Decomposition& d);
+// Each region's search (or refit) samples and its pixels, as RefitLayers
+// takes them.
+struct RegionSamples {
+  std::vector<const std::vector<Sample>*> samples;
+  std::vector<double> areas;
+};
+RegionSamples SamplesOf(const Segmentation& seg, bool refit_samples);
 
 struct SearchResult {
   Decomposition best;
