@@ -41,8 +41,10 @@ namespace {
 // ---------------------------------------------------------------------------
 
 constexpr char kMagic[4] = {'P', 'D', 'P', 'P'};
-constexpr uint8_t kVersion = 1;
-constexpr size_t kHeaderBytes = 17;
+// Version 2 adds one header byte, the colour step, and colours that copy a
+// neighbour's (io/point_model.h). Version 1 files still decode.
+constexpr uint8_t kVersion = 2;
+size_t HeaderBytes(int version) { return version >= 2 ? 18 : 17; }
 constexpr size_t kCrcBytes = 4;
 constexpr int kMaxSide = 65535;
 // Each point costs at least five coded decisions (row step, column, three
@@ -70,6 +72,10 @@ Status CheckPointImage(const PointImage& image) {
       return InvalidArgument(std::string("PointImage.") + name + " = " +
                              std::to_string(value) + " is outside [1, 65535]");
     }
+  }
+  if (image.colour_step < 1 || image.colour_step > kMaxColourStep) {
+    return InvalidArgument("PointImage.colour_step = " + std::to_string(image.colour_step) +
+                           " is outside [1, " + std::to_string(kMaxColourStep) + "]");
   }
   if (static_cast<int64_t>(image.points.size()) > kMaxDppPoints) {
     return InvalidArgument("PointImage.points has " +
@@ -100,8 +106,15 @@ Status CheckPointImage(const PointImage& image) {
 using internal::QuotePath;
 
 std::string EncodePointImage(const PointImage& image) {
+  return internal::EncodePointImage(image, internal::kVersion);
+}
+
+std::string internal::EncodePointImage(const PointImage& image, int version) {
   const Status valid = internal::CheckPointImage(image);
   CHECK(valid.ok()) << "EncodePointImage: " << valid.message();
+  CHECK(version == 2 || (version == 1 && image.colour_step == 1))
+      << "EncodePointImage: version " << version << " cannot hold colour step "
+      << image.colour_step;
 
   std::vector<internal::QuantizedPoint> points(image.points.size());
   for (size_t i = 0; i < points.size(); ++i) {
@@ -110,21 +123,24 @@ std::string EncodePointImage(const PointImage& image) {
         static_cast<uint32_t>(std::llround(p.x * internal::kGridPerPx));
     points[i].qy =
         static_cast<uint32_t>(std::llround(p.y * internal::kGridPerPx));
-    points[i].rgb = {p.r, p.g, p.b};
+    const int step = image.colour_step;
+    points[i].rgb = {static_cast<uint8_t>(p.r / step), static_cast<uint8_t>(p.g / step),
+                     static_cast<uint8_t>(p.b / step)};
   }
   std::sort(points.begin(), points.end());
 
   internal::RangeEncoder encoder;
   internal::CodePoints(encoder, image.width, image.height, points.size(),
-                       points);
+                       ColourLevels(image.colour_step), /*copy_modes=*/version >= 2, points);
   const std::string payload = encoder.Finish();
 
   std::string out(internal::kMagic, sizeof(internal::kMagic));
-  out.push_back(static_cast<char>(internal::kVersion));
+  out.push_back(static_cast<char>(version));
   internal::PutLe(out, static_cast<uint64_t>(image.width), 2);
   internal::PutLe(out, static_cast<uint64_t>(image.height), 2);
   internal::PutLe(out, points.size(), 4);
   internal::PutLe(out, payload.size(), 4);
+  if (version >= 2) out.push_back(static_cast<char>(image.colour_step));
   out += payload;
   internal::PutLe(
       out,
@@ -136,7 +152,6 @@ std::string EncodePointImage(const PointImage& image) {
 StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                                       const std::string& name_for_messages) {
   using internal::kCrcBytes;
-  using internal::kHeaderBytes;
   const std::string prefix =
       "cannot read .dpp file " + QuotePath(name_for_messages) + ": ";
   const auto* data = reinterpret_cast<const uint8_t*>(bytes.data());
@@ -154,21 +169,23 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                     "\"PDPP\"); pass a file written by parsimony's "
                     "DPP compression");
   }
-  if (size >= 5 && data[4] != internal::kVersion) {
+  if (size >= 5 && (data[4] == 0 || data[4] > internal::kVersion)) {
     if (data[4] > internal::kVersion) {
       return InvalidArgument(
           prefix + "written by a newer parsimony (format version " +
           std::to_string(data[4]) +
-          ", this build reads version 1); read it with a newer parsimony");
+          ", this build reads versions 1 and 2); read it with a newer parsimony");
     }
     return DataLoss(prefix +
                     "format version 0 does not exist; the file is "
                     "corrupt, re-create it");
   }
-  if (size < kHeaderBytes + kCrcBytes) {
+  const int version = size >= 5 ? data[4] : 1;
+  const size_t header_bytes = internal::HeaderBytes(version);
+  if (size < header_bytes + kCrcBytes) {
     return DataLoss(prefix + "the file is truncated (" + std::to_string(size) +
                     " bytes, fewer than the " +
-                    std::to_string(kHeaderBytes + kCrcBytes) +
+                    std::to_string(header_bytes + kCrcBytes) +
                     " of an empty image); re-create or re-copy it");
   }
   const auto width = static_cast<int>(internal::GetLe(data + 5, 2));
@@ -185,7 +202,7 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                     " points, more than the format's limit of 2^24; the file "
                     "is corrupt, re-create it");
   }
-  const uint64_t expected = kHeaderBytes + payload_bytes + kCrcBytes;
+  const uint64_t expected = header_bytes + payload_bytes + kCrcBytes;
   if (size != expected) {
     if (size < expected) {
       return DataLoss(prefix + "the file is truncated (" +
@@ -211,12 +228,19 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                     "re-create it");
   }
 
+  const int colour_step = version >= 2 ? data[17] : 1;
+  if (colour_step < 1 || colour_step > kMaxColourStep) {
+    return DataLoss(prefix + "the header gives a colour step of " + std::to_string(colour_step) +
+                    ", outside [1, " + std::to_string(kMaxColourStep) +
+                    "]; the file is corrupt, re-create it");
+  }
   std::vector<internal::QuantizedPoint> points;
   // Grows as points decode: a crafted count costs memory only once the payload
   // actually yields the points.
   points.reserve(std::min<uint64_t>(count, 1u << 16));
-  internal::RangeDecoder decoder(data + kHeaderBytes, payload_bytes);
-  internal::CodePoints(decoder, width, height, count, points);
+  internal::RangeDecoder decoder(data + header_bytes, payload_bytes);
+  internal::CodePoints(decoder, width, height, count, ColourLevels(colour_step),
+                       /*copy_modes=*/version >= 2, points);
   if (decoder.failed() || !decoder.EndedCleanly()) {
     const std::string what = decoder.failed()
                                  ? decoder.error()
@@ -229,11 +253,14 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
   PointImage image;
   image.width = width;
   image.height = height;
+  image.colour_step = colour_step;
   image.points.reserve(points.size());
   for (const internal::QuantizedPoint& q : points) {
     image.points.push_back({q.qx / double{internal::kGridPerPx},
-                            q.qy / double{internal::kGridPerPx}, q.rgb[0],
-                            q.rgb[1], q.rgb[2]});
+                            q.qy / double{internal::kGridPerPx},
+                            ColourOfIndex(q.rgb[0], colour_step),
+                            ColourOfIndex(q.rgb[1], colour_step),
+                            ColourOfIndex(q.rgb[2], colour_step)});
   }
   return image;
 }

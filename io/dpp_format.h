@@ -6,16 +6,21 @@
 // Layout (integers little-endian):
 //   offset  size  field
 //        0     4  magic "PDPP"
-//        4     1  format version, 1
+//        4     1  format version V, 1 or 2
 //        5     2  width in pixels, 1 to 65535
 //        7     2  height in pixels, 1 to 65535
 //        9     4  point count, 0 to 2^24
 //       13     4  payload length L in bytes
-//       17     L  payload: the points, entropy coded (see below)
-//   17 + L     4  CRC-32 (IEEE 802.3, as zlib's crc32) of bytes [0, 17 + L)
+//       17     1  (V = 2 only) colour step s, 1 to 64; version 1 means s = 1
+//        H     L  payload: the points, entropy coded (see below); H = 17 or 18
+//    H + L     4  CRC-32 (IEEE 802.3, as zlib's crc32) of bytes [0, H + L)
 //
 // Payload. Coordinates are quantized to a grid of 1/4 px: qx = round(4 x) in
-// [0, 4 width], qy = round(4 y) in [0, 4 height]; colours are stored exactly.
+// [0, 4 width], qy = round(4 y) in [0, 4 height]. Each 8-bit colour channel c
+// is stored as its index floor(c / s), and decodes to the middle of its step,
+// min(255, s index + s / 2): exact for s = 1. A coarser step is for small
+// files: an emoji at 2 KB spends about 60 % of its bytes on colours, and
+// errors of a few levels are far below what so few points leave.
 // Points are coded in raster order of (qy, qx): the row step qy - qy_prev,
 // then qx - qx_prev within the same row or qx itself on a new row, then the
 // colour channels (green, red, blue), each as its difference (mod 256) from a
@@ -31,6 +36,7 @@
 #ifndef PARSIMONY_IO_DPP_FORMAT_H_
 #define PARSIMONY_IO_DPP_FORMAT_H_
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <string>
@@ -49,10 +55,22 @@ struct ColoredPoint {
   uint8_t r = 0, g = 0, b = 0;
 };
 
+// The largest colour step.
+inline constexpr int kMaxColourStep = 64;
+
+// Index and colour for a colour step (see the layout above).
+inline int ColourLevels(int step) { return 255 / step + 1; }
+inline uint8_t ColourOfIndex(int index, int step) {
+  return static_cast<uint8_t>(std::min(255, index * step + step / 2));
+}
+
 struct PointImage {
   // Image size in pixels, each 1 to 65535.
   int width = 0;
   int height = 0;
+  // Colours are stored on steps of this many levels, 1 (exact) to
+  // kMaxColourStep; see the layout above.
+  int colour_step = 1;
   // At most kMaxDppPoints points, in any order; duplicates are kept.
   std::vector<ColoredPoint> points;
 };
@@ -60,7 +78,8 @@ struct PointImage {
 // The largest point count a .dpp file may hold (2^24).
 inline constexpr int64_t kMaxDppPoints = int64_t{1} << 24;
 
-// Encodes `image` as the bytes of a .dpp file. Positions are rounded to the
+// Encodes `image` as the bytes of a .dpp file, colours on its colour step
+// (floor(c / s)). Positions are rounded to the
 // nearest multiple of 1/4 px (an error of at most 1/8 px per coordinate).
 // Preconditions (CHECKed; WritePointImage reports them as a Status instead):
 // width and height in [1, 65535], at most kMaxDppPoints points, every x finite
@@ -98,6 +117,10 @@ Status WritePointImage(const std::string& path, const PointImage& image);
 StatusOr<PointImage> ReadPointImage(const std::string& path);
 
 namespace internal {
+
+// EncodePointImage in format `version`: 2 (what EncodePointImage writes) or
+// 1 (colour step 1 only, no colour copies), for tests of reading old files.
+std::string EncodePointImage(const PointImage& image, int version);
 
 // CRC-32 of `size` bytes at `data`: reflected polynomial 0xEDB88320, initial
 // value and final XOR 0xFFFFFFFF (zlib's crc32; "123456789" -> 0xCBF43926).

@@ -121,19 +121,16 @@ class ColourModel {
   // (luminance changes move all three channels alike).
   static constexpr std::array<int, 3> kOrder = {1, 0, 2};
 
-  ColourModel(uint32_t max_qx, uint32_t max_qy, size_t num_points)
-      : grid_(max_qx, max_qy, num_points) {}
+  // Colours are indices in [0, levels): the 8-bit value itself for a colour
+  // step of 1, else the value divided by the step (io/dpp_format.h).
+  ColourModel(uint32_t max_qx, uint32_t max_qy, size_t num_points, int levels)
+      : grid_(max_qx, max_qy, num_points), levels_(levels) {}
 
   template <typename Coder>
   void Code(Coder& coder, std::vector<QuantizedPoint>& points, size_t i) {
     QuantizedPoint& p = points[i];
 
     // The nearest coded neighbours, by squared distance in grid units.
-    struct Neighbour {
-      uint64_t d2 = 0;
-      int64_t dx = 0, dy = 0;
-      uint32_t index = 0;
-    };
     std::array<Neighbour, kNearest> near{};
     int num_near = 0;
     grid_.ForEachNear(p.qx, p.qy, [&](uint32_t j) {
@@ -151,18 +148,128 @@ class ColourModel {
     });
     const Plane plane = FitPlane(near, num_near);
 
+    // The distinct colours of the nearest neighbours, nearest first: what a
+    // point may copy instead of the blend (format version 2). On an image of
+    // flat regions the points line both sides of every edge, and a blend of
+    // neighbours from both sides predicts neither side.
+    std::array<std::array<int, 3>, kMaxCopies> copies{};
+    int num_copies = 0;
+    int green_lo = levels_ - 1, green_hi = 0;
+    for (int k = 0; k < num_near && copy_modes_; ++k) {
+      const QuantizedPoint& q = points[near[k].index];
+      green_lo = std::min<int>(green_lo, q.rgb[1]);
+      green_hi = std::max<int>(green_hi, q.rgb[1]);
+      const std::array<int, 3> c = {q.rgb[0], q.rgb[1], q.rgb[2]};
+      if (num_copies < kMaxCopies &&
+          std::find(copies.begin(), copies.begin() + num_copies, c) ==
+              copies.begin() + num_copies) {
+        copies[num_copies++] = c;
+      }
+    }
+
+    int mode = 0;  // 0: the blend; k: copies[k - 1]
+    if (num_copies > 0) {
+      const int context = (num_copies - 1) * 3 +
+                          std::min(2, ActivityBucket(green_hi - green_lo) / 2);
+      if constexpr (!Coder::kDecoding) {
+        // The cheapest under the models as they stand. The decoder reads the
+        // choice, so any rule would decode; this one spends the fewest bits.
+        CostCoder blend;
+        CodeMode(blend, context, num_copies, 0);
+        Blend(&blend, /*track=*/false, points, i, near, num_near, plane);
+        uint32_t best = blend.bits;
+        for (int k = 1; k <= num_copies; ++k) {
+          CostCoder copy;
+          CodeMode(copy, context, num_copies, k);
+          Copy(copy, p, copies[k - 1]);
+          if (copy.bits < best) {
+            best = copy.bits;
+            mode = k;
+          }
+        }
+      }
+      mode = CodeMode(coder, context, num_copies, mode);
+    }
+    if (mode == 0) {
+      Blend(&coder, /*track=*/true, points, i, near, num_near, plane);
+    } else {
+      Copy(coder, p, copies[mode - 1]);
+      // The blend's predictors learn from every point, whichever it used.
+      Blend(static_cast<CostCoder*>(nullptr), /*track=*/true, points, i, near,
+            num_near, plane);
+    }
+    grid_.Add(p.qx, p.qy, static_cast<uint32_t>(i));
+  }
+
+  // Whether points may copy a neighbour's colour: format version 2 on.
+  void set_copy_modes(bool copy_modes) { copy_modes_ = copy_modes; }
+
+ private:
+  // The least-squares plane through the neighbours, evaluated at the point:
+  // sum_k weight[k] * colour_k / denominator.
+  struct Plane {
+    bool ok = false;
+    std::array<int64_t, kNearest> weight{};
+    int64_t denominator = 1;
+  };
+
+  static constexpr int kMaxCopies = 4;
+  // The number of contexts of CodeMode: copies 1 to kMaxCopies times three
+  // buckets of the neighbours' green spread.
+  static constexpr int kModeContexts = kMaxCopies * 3;
+
+  struct Neighbour {
+    uint64_t d2 = 0;
+    int64_t dx = 0, dy = 0;
+    uint32_t index = 0;
+  };
+
+  // Mode 0 (the blend) or k in [1, copies]: a flag, then k - 1 in unary.
+  template <typename Coder>
+  int CodeMode(Coder& coder, int context, int copies, int mode) {
+    std::array<BitModel, kMaxCopies>& m = mode_[context];
+    if (coder.Bit(m[0], mode != 0 ? 1 : 0) == 0) return 0;
+    int k = 1;
+    while (k < copies && coder.Bit(m[k], mode > k ? 1 : 0)) ++k;
+    return k;
+  }
+
+  // The three channels of p as residuals from `colour`, green first, red and
+  // blue in contexts of green's residual.
+  template <typename Coder>
+  void Copy(Coder& coder, QuantizedPoint& p, const std::array<int, 3>& colour) {
+    int green_residual = 0;
+    for (const int c : kOrder) {
+      const int context = c == 1 ? 0 : 1 + std::min(2, ActivityBucket(std::abs(green_residual)));
+      const int residual = copy_residual_[c == 1 ? 0 : 1][context].Code(
+          coder, Wrap(int{p.rgb[c]} - colour[c]));
+      const int value = Mod(colour[c] + residual);
+      if constexpr (Coder::kDecoding) p.rgb[c] = static_cast<uint8_t>(value);
+      if (c == 1) green_residual = residual;
+    }
+  }
+
+  // The three channels of point i against the blend of predictors. With a
+  // coder, each residual is coded (decoding fills p.rgb); without one
+  // (nullptr) the values are known already. `track`: the predictors'
+  // recent errors learn from the values.
+  template <typename Coder>
+  void Blend(Coder* coder, bool track, std::vector<QuantizedPoint>& points,
+             size_t i, const std::array<Neighbour, kNearest>& near, int num_near,
+             const Plane& plane) {
+    QuantizedPoint& p = points[i];
     int green_residual = 0;
     for (const int c : kOrder) {
       std::array<int, kNumPredictors> guess{};
       std::array<bool, kNumPredictors> have{};
-      guess[kPrevious] = i > 0 ? points[i - 1].rgb[c] : 128;
+      guess[kPrevious] = i > 0 ? points[i - 1].rgb[c] : levels_ / 2;
       have[kPrevious] = true;
       int spread = 0;
       if (num_near > 0) {
         // Weights 1 / (d^2 + 1 px^2), so coincident points do not swamp the
         // rest; at least 1, so far neighbours in a huge sparse image count.
         int64_t sum = 0, weights = 0;
-        int lo = 255, hi = 0;
+        int lo = levels_ - 1, hi = 0;
         for (int k = 0; k < std::min(num_near, kIdw); ++k) {
           const int64_t w = std::max<int64_t>(
               1,
@@ -184,7 +291,7 @@ class ColourModel {
           num += plane.weight[k] * points[near[k].index].rgb[c];
         }
         guess[kPlane] = static_cast<int>(
-            std::clamp<int64_t>(RoundDiv(num, plane.denominator), 0, 255));
+            std::clamp<int64_t>(RoundDiv(num, plane.denominator), 0, levels_ - 1));
         have[kPlane] = true;
       }
       int64_t sum = 0, weights = 0;
@@ -199,7 +306,7 @@ class ColourModel {
       int prediction = plain;
       int with_green = plain;
       if (c != 1) {
-        with_green = std::clamp(plain + green_residual, 0, 255);
+        with_green = std::clamp(plain + green_residual, 0, levels_ - 1);
         const int64_t wa = (green_error_[c] + 1) * (green_error_[c] + 1);
         const int64_t wb = (plain_error_[c] + 1) * (plain_error_[c] + 1);
         prediction = static_cast<int>(
@@ -209,11 +316,15 @@ class ColourModel {
       const int context =
           c == 1 ? ActivityBucket(spread)
                  : ActivityBucket((spread + 3 * std::abs(green_residual)) / 2);
-      const int residual =
-          residual_[c][context].Code(coder, Wrap(int{p.rgb[c]} - prediction));
-      const int value = (prediction + residual) & 0xFF;
-      if constexpr (Coder::kDecoding) p.rgb[c] = static_cast<uint8_t>(value);
+      int value = p.rgb[c];
+      if (coder != nullptr) {
+        const int residual =
+            residual_[c][context].Code(*coder, Wrap(int{p.rgb[c]} - prediction));
+        value = Mod(prediction + residual);
+        if constexpr (Coder::kDecoding) p.rgb[c] = static_cast<uint8_t>(value);
+      }
       if (c == 1) green_residual = Wrap(value - prediction);
+      if (!track) continue;
 
       for (int k = 0; k < kNumPredictors; ++k) {
         if (have[k]) Track(error_[c][k], value - guess[k]);
@@ -223,17 +334,7 @@ class ColourModel {
         Track(plain_error_[c], value - plain);
       }
     }
-    grid_.Add(p.qx, p.qy, static_cast<uint32_t>(i));
   }
-
- private:
-  // The least-squares plane through the neighbours, evaluated at the point:
-  // sum_k weight[k] * colour_k / denominator.
-  struct Plane {
-    bool ok = false;
-    std::array<int64_t, kNearest> weight{};
-    int64_t denominator = 1;
-  };
 
   template <typename Neighbours>
   static Plane FitPlane(const Neighbours& near, int n) {
@@ -280,13 +381,20 @@ class ColourModel {
   }
 
   // Recent absolute error, exponentially decayed (scaled by 16).
-  static void Track(int64_t& error, int difference) {
+  void Track(int64_t& error, int difference) const {
     error += std::abs(Wrap(difference)) - error / 16;
   }
-  // x mod 256 into [-128, 127].
-  static int Wrap(int x) { return ((x + 128) & 0xFF) - 128; }
+  // x mod levels, into [0, levels).
+  int Mod(int x) const { return ((x % levels_) + levels_) % levels_; }
+  // x mod levels, into [-levels / 2, levels - levels / 2): for 256 levels
+  // [-128, 127].
+  int Wrap(int x) const { return Mod(x + levels_ / 2) - levels_ / 2; }
 
   NeighbourGrid grid_;
+  int levels_ = 256;
+  bool copy_modes_ = false;
+  std::array<std::array<BitModel, kMaxCopies>, kModeContexts> mode_{};
+  std::array<std::array<ResidualModel, 4>, 2> copy_residual_{};
   std::array<std::array<ResidualModel, kActivityBuckets>, 3> residual_{};
   std::array<std::array<int64_t, kNumPredictors>, 3> error_{};
   std::array<int64_t, 3> green_error_{};
@@ -297,8 +405,8 @@ class ColourModel {
 // empty and is filled as the points are decoded; decoding stops at the first
 // structural error (coder.failed()).
 template <typename Coder>
-void CodePoints(Coder& coder, int width, int height, size_t num_points,
-                std::vector<QuantizedPoint>& points) {
+void CodePoints(Coder& coder, int width, int height, size_t num_points, int colour_levels,
+                bool copy_modes, std::vector<QuantizedPoint>& points) {
   const auto max_qx = static_cast<uint32_t>(width) * kGridPerPx;
   const auto max_qy = static_cast<uint32_t>(height) * kGridPerPx;
   // Whether the next point shares the row depends on how much of the row is
@@ -308,7 +416,8 @@ void CodePoints(Coder& coder, int width, int height, size_t num_points,
   std::vector<UintModel> row_step(kRowStepContexts, UintModel(max_qy));
   UintModel column_step(max_qx);
   FixedWidthModel column(FloorLog2(max_qx) + 1);
-  ColourModel colours(max_qx, max_qy, num_points);
+  ColourModel colours(max_qx, max_qy, num_points, colour_levels);
+  colours.set_copy_modes(copy_modes);
 
   uint32_t previous_qx = 0, previous_qy = 0;
   for (size_t i = 0; i < num_points; ++i) {

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -172,6 +173,30 @@ class RangeDecoder {
   uint32_t code_ = 0;
   uint32_t range_ = 0xFFFFFFFFu;
   const char* error_ = nullptr;
+};
+
+// A coder that writes nothing: it adds up what each decision would cost under
+// its model's probability now, in 1/16 bit, and leaves the model as it is.
+// An encoder prices its alternatives with it; the decoder never needs it.
+class CostCoder {
+ public:
+  static constexpr bool kDecoding = false;
+
+  int Bit(const BitModel& model, int bit) {
+    static const std::array<uint16_t, 256> kCost = [] {
+      std::array<uint16_t, 256> cost{};
+      for (int i = 0; i < 256; ++i) {
+        cost[i] = static_cast<uint16_t>(std::lround(-16 * std::log2((i + 0.5) / 256)));
+      }
+      return cost;
+    }();
+    const uint32_t p = bit == 0 ? model.p0 : kProbOne - model.p0;
+    bits += kCost[p >> 8];
+    return bit;
+  }
+  void Fail(const char* /*what*/) {}
+
+  uint32_t bits = 0;
 };
 
 // ---------------------------------------------------------------------------

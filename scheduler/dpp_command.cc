@@ -51,18 +51,24 @@ void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json
   (*result)["psnr_db"] = io::Psnr(reference, decoded);
 }
 
-io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray) {
+io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, int colour_step) {
   io::PointImage out;
   out.width = points.width;
   out.height = points.height;
+  out.colour_step = colour_step;
+  // The colours as the decoder will see them, so that what is measured here
+  // (AddQuality) is what the file holds.
+  const auto quantized = [colour_step](double c) {
+    return io::ColourOfIndex(ToByte(c) / colour_step, colour_step);
+  };
   for (size_t i = 0; i < points.points.size(); ++i) {
     const auto& c = points.colors[i];
     io::ColoredPoint p;
     p.x = points.points[i][0];
     p.y = points.points[i][1];
-    p.r = ToByte(gray ? c[0] : c[2]);
-    p.g = ToByte(gray ? c[0] : c[1]);
-    p.b = ToByte(c[0]);
+    p.r = quantized(gray ? c[0] : c[2]);
+    p.g = quantized(gray ? c[0] : c[1]);
+    p.b = quantized(c[0]);
     out.points.push_back(p);
   }
   return out;
@@ -111,6 +117,10 @@ class DppCompressCommand final : public Command {
     flags.AddInt("points", &points_, "at most this many points (a size target; α then defaults "
                  "to 1e-5)", Bounds::Closed(0, 1e7).Or(-1, "no cap"),
                  "CompressionOptions.max_points");
+    flags.AddInt("colour-step", &colour_step_,
+                 "colours are stored in steps of this many levels (1: exact; coarser steps "
+                 "leave bytes for more points)",
+                 Bounds::Closed(1, io::kMaxColourStep), "PointImage.colour_step");
     flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "CompressRunOptions.num_chains");
     flags.AddInt("tile", &tiles_.tile_px,
@@ -173,7 +183,7 @@ class DppCompressCommand final : public Command {
     StatusOr<dpp::CompressedImage> points =
         dpp::CompressImage(image->pixels, o, executor, callback, &summary);
     if (!points.ok()) return points.status();
-    io::PointImage out = ToPointImage(*points, gray);
+    io::PointImage out = ToPointImage(*points, gray, colour_step_);
     std::string bytes = io::EncodePointImage(out);
     int resizes = 0;
     if (budget > 0) {
@@ -225,7 +235,7 @@ class DppCompressCommand final : public Command {
     for (; runs < 3; ++runs) {
       StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
       if (!points.ok()) return points.status();
-      out = ToPointImage(*points, gray);
+      out = ToPointImage(*points, gray, colour_step_);
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
       if (budget <= 0 || (size <= budget && size >= std::ceil(0.9 * budget))) break;
@@ -291,33 +301,49 @@ class DppCompressCommand final : public Command {
   }
 
   // Grows or shrinks the point set (dpp::ResizePointSet) until the file
-  // lands in [0.9 budget, budget]: the size is close to linear in the point
-  // count, so each step aims at 0.95 budget with the bytes per point just
-  // measured. Below the window with every pixel used is fine; above it the
-  // set shrinks one more step at a time until it fits.
+  // lands in [0.97 budget, budget], or else in [0.9 budget, budget], the
+  // window promised: bytes left unused are quality given away. The size is
+  // close to linear in the point count, so each step aims at 0.985 budget
+  // with the bytes per point just measured. Below the window with every
+  // pixel used is fine; above the budget the set shrinks until it fits.
   // `fixed`: the bytes of the header and corners.
-  static Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
-                            const dpp::CompressionOptions& model, dpp::CompressedImage* points,
-                            io::PointImage* out, std::string* bytes, int* resizes) {
-    const int64_t low = static_cast<int64_t>(std::ceil(0.9 * budget));
+  Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
+                     const dpp::CompressionOptions& model, dpp::CompressedImage* points,
+                     io::PointImage* out, std::string* bytes, int* resizes) const {
+    const int64_t goal = static_cast<int64_t>(std::ceil(0.97 * budget));
+    // The largest file within the budget so far.
+    dpp::CompressedImage best_points;
+    io::PointImage best_out;
+    std::string best_bytes;
     for (int step = 0; step < 16; ++step) {
       const int64_t size = static_cast<int64_t>(bytes->size());
-      if (size <= budget && size >= low) return Status::Ok();
+      if (size <= budget && size >= goal) return Status::Ok();
+      if (size <= budget && size > static_cast<int64_t>(best_bytes.size())) {
+        best_points = *points;
+        best_out = *out;
+        best_bytes = *bytes;
+      }
       const int n = static_cast<int>(points->points.size()) - 4;
       const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : 3.5;
-      int target = PointsFor(0.95 * budget, fixed, per_point);
+      int target = PointsFor(0.985 * budget, fixed, per_point);
       if (size > budget) target = std::min(target, n - 1);
-      if (size < low) target = std::max(target, n + 1);
+      if (size < goal) target = std::max(target, n + 1);
       if (target < 0) break;
       StatusOr<dpp::CompressedImage> resized =
           dpp::ResizePointSet(image, *points, target, model);
       if (!resized.ok()) return resized.status();
       ++*resizes;
       const bool grew = resized->points.size() > points->points.size();
-      if (size < low && !grew) return Status::Ok();  // nothing left to add
+      if (size < goal && !grew) break;  // nothing left to add
       *points = std::move(resized).value();
-      *out = ToPointImage(*points, gray);
+      *out = ToPointImage(*points, gray, colour_step_);
       *bytes = io::EncodePointImage(*out);
+    }
+    const int64_t size = static_cast<int64_t>(bytes->size());
+    if ((size > budget || size < static_cast<int64_t>(best_bytes.size())) && !best_bytes.empty()) {
+      *points = std::move(best_points);
+      *out = std::move(best_out);
+      *bytes = std::move(best_bytes);
     }
     if (static_cast<int64_t>(bytes->size()) > budget) {
       return Internal("could not fit the file in --bytes " + std::to_string(budget) + " (it has " +
@@ -329,6 +355,7 @@ class DppCompressCommand final : public Command {
   dpp::CompressRunOptions options_;
   TileOptions tiles_;
   int points_ = -1;
+  int colour_step_ = 1;
   std::string bytes_text_;
   const FlagParser* flags_ = nullptr;
 };

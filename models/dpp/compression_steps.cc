@@ -176,9 +176,12 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
     const int y = std::clamp(static_cast<int>(v->point().y()), 0, h - 1);
     grid[static_cast<size_t>(y / spacing) * gw + static_cast<int>(x / spacing)].push_back(y * w + x);
   }
+  // Tested candidates fail often where the largest errors sit on sharp
+  // edges (late in a budget, most of them): a few points to add may take
+  // hundreds of tries (at 4x + 100, a 2 KB emoji stopped 20 % short).
   int inserted = 0, tried = 0;
   for (const int i : order) {
-    if (inserted >= count || tried > 4 * count + 100 || error[i] <= 0) break;
+    if (inserted >= count || tried > 8 * count + 1000 || error[i] <= 0) break;
     const int x = i % w, y = i / w;
     const int gx = static_cast<int>(x / spacing), gy = static_cast<int>(y / spacing);
     bool free = true;
@@ -218,12 +221,18 @@ void CompressionModel::GrowGreedily(int target, bool tested) {
   // Rounds of half the current size, each seeing the errors the points
   // already placed leave. The spacing (half the mean spacing at the target
   // density) keeps one round's points from crowding one edge.
-  const double spacing =
+  // When a round adds nothing the spacing halves, down to 1 px: the largest
+  // errors sit along edges, where the points already are (a 2 KB emoji
+  // stopped 15 % short of its budget at the first spacing).
+  double spacing =
       0.5 * std::sqrt(double(problem_->width) * problem_->height / std::max(1, target));
   while (num_points() < target) {
     const int before = num_points();
     InsertAtLargestErrors(std::max(8, std::min(target - before, before / 2)), spacing, tested);
-    if (num_points() == before) break;
+    if (num_points() == before) {
+      if (spacing <= 1) break;
+      spacing = std::max(1.0, spacing / 2);
+    }
   }
 }
 

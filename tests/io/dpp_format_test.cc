@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -104,6 +105,57 @@ PointImage SmoothImage(int n, uint32_t seed) {
   image.height = 512;
   image.points = RandomPositions(n, 512, 512, rng);
   SmoothColours(image.points, rng);
+  return image;
+}
+
+// What a compression of a flat-colour image (a cartoon, an emoji) holds:
+// points in pairs across the edges of discs of flat colour, one on each
+// side with that side's colour, a few off by a level or two (a fit's
+// noise), and a sparse scatter inside the regions.
+PointImage FlatRegionImage(uint32_t seed) {
+  std::mt19937 rng(seed);
+  PointImage image;
+  image.width = 512;
+  image.height = 512;
+  struct Disc {
+    double x, y, r;
+    std::array<uint8_t, 3> colour;
+  };
+  std::uniform_real_distribution<double> u(0, 1);
+  std::uniform_int_distribution<int> level(0, 255);
+  std::vector<Disc> discs;
+  const std::array<uint8_t, 3> background = {250, 250, 250};
+  for (int k = 0; k < 14; ++k) {
+    discs.push_back({40 + 432 * u(rng), 40 + 432 * u(rng), 15 + 60 * u(rng),
+                     {static_cast<uint8_t>(level(rng)), static_cast<uint8_t>(level(rng)),
+                      static_cast<uint8_t>(level(rng))}});
+  }
+  const auto colour_at = [&](double x, double y) {
+    std::array<uint8_t, 3> c = background;
+    for (const Disc& d : discs) {  // later discs on top
+      if ((x - d.x) * (x - d.x) + (y - d.y) * (y - d.y) < d.r * d.r) c = d.colour;
+    }
+    return c;
+  };
+  std::uniform_int_distribution<int> noise(-2, 2);
+  const auto add = [&](double x, double y) {
+    x = std::clamp(x, 0.0, 512.0);
+    y = std::clamp(y, 0.0, 512.0);
+    std::array<uint8_t, 3> c = colour_at(x, y);
+    if (u(rng) < 0.3) {
+      for (uint8_t& v : c) v = Clamp8(v + noise(rng));
+    }
+    image.points.push_back({x, y, c[0], c[1], c[2]});
+  };
+  for (const Disc& d : discs) {
+    const int n = static_cast<int>(2 * M_PI * d.r / 9);
+    for (int i = 0; i < n; ++i) {
+      const double t = 2 * M_PI * (i + u(rng) * 0.3) / n;
+      add(d.x + (d.r - 1.5) * std::cos(t), d.y + (d.r - 1.5) * std::sin(t));
+      add(d.x + (d.r + 1.5) * std::cos(t), d.y + (d.r + 1.5) * std::sin(t));
+    }
+  }
+  for (int i = 0; i < 200; ++i) add(512 * u(rng), 512 * u(rng));
   return image;
 }
 
@@ -223,7 +275,7 @@ TEST(DppFormatTest, RoundTripsEmptyPointList) {
   image.width = 640;
   image.height = 480;
   const std::string bytes = EncodePointImage(image);
-  EXPECT_LE(bytes.size(), 25u);
+  EXPECT_LE(bytes.size(), 26u);
   ExpectRoundTrip(image, bytes);
 }
 
@@ -293,6 +345,10 @@ TEST(DppFormatTest, WriteRejectsInvalidImagesNamingTheField) {
   cases.back().image.points[0].y = -0.2;
   cases.push_back({good, "PointImage.points[0]"});
   cases.back().image.points[0].x = std::numeric_limits<double>::quiet_NaN();
+  cases.push_back({good, "PointImage.colour_step = 0"});
+  cases.back().image.colour_step = 0;
+  cases.push_back({good, "PointImage.colour_step = 65"});
+  cases.back().image.colour_step = 65;
   for (const Case& c : cases) {
     const Status status = WritePointImage(path, c.image);
     EXPECT_EQ(status.code(), StatusCode::kInvalidArgument) << c.expect;
@@ -425,6 +481,105 @@ TEST(DppFormatTest, GarbagePayloadWithValidChecksumFailsCleanly) {
     }
   }
   EXPECT_GT(failures, 250);
+}
+
+TEST(DppFormatTest, FlatRegionsCostLessWithColourCopies) {
+  // Version 2's colour copies against version 1's blend alone, on points
+  // that line both sides of edges between flat colours: the blend of
+  // neighbours from both sides predicts neither side.
+  for (const uint32_t seed : {1u, 2u, 3u}) {
+    const PointImage image = FlatRegionImage(seed);
+    const std::string v2 = EncodePointImage(image);
+    const std::string v1 = internal::EncodePointImage(image, 1);
+    std::printf("flat regions (seed %u): %zu points, version 1 %zu bytes, version 2 %zu bytes\n",
+                seed, image.points.size(), v1.size(), v2.size());
+    EXPECT_LE(static_cast<double>(v2.size()), 0.85 * static_cast<double>(v1.size()));
+    ExpectRoundTrip(image, v2);
+    ExpectRoundTrip(image, v1);
+  }
+  // Where the blend predicts well, the choice costs next to nothing.
+  const PointImage smooth = SmoothImage(3000, 1);
+  const size_t v2 = EncodePointImage(smooth).size();
+  const size_t v1 = internal::EncodePointImage(smooth, 1).size();
+  std::printf("smooth: version 1 %zu bytes, version 2 %zu bytes\n", v1, v2);
+  EXPECT_LE(static_cast<double>(v2), 1.01 * static_cast<double>(v1));
+}
+
+TEST(DppFormatTest, ColourStepsDecodeToTheMiddleOfTheirStep) {
+  const PointImage exact = FlatRegionImage(4);
+  size_t previous = EncodePointImage(exact).size();
+  for (const int step : {2, 3, 4, 8, 64}) {
+    PointImage image = exact;
+    image.colour_step = step;
+    const std::string bytes = EncodePointImage(image);
+    StatusOr<PointImage> decoded = DecodePointImage(bytes, kName);
+    ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
+    EXPECT_EQ(decoded->colour_step, step);
+    // Every decoded channel is its original's step's middle, at most half a
+    // step away.
+    std::vector<ColoredPoint> expected = image.points;
+    for (ColoredPoint& p : expected) {
+      p.r = ColourOfIndex(p.r / step, step);
+      p.g = ColourOfIndex(p.g / step, step);
+      p.b = ColourOfIndex(p.b / step, step);
+    }
+    PointImage expected_image = image;
+    expected_image.points = expected;
+    ExpectRoundTrip(expected_image, bytes);
+    for (size_t i = 0; i < exact.points.size(); ++i) {
+      EXPECT_LE(std::abs(int{expected[i].g} - int{exact.points[i].g}), step / 2 + 1);
+    }
+    // Decoded colours are on the step already: encoding them again gives
+    // the same file.
+    EXPECT_EQ(EncodePointImage(*decoded), bytes);
+    std::printf("colour step %d: %zu bytes\n", step, bytes.size());
+    EXPECT_LT(bytes.size(), previous);
+    previous = bytes.size();
+  }
+}
+
+TEST(DppFormatTest, ReadsVersion1Files) {
+  // A 16 x 12 image of 14 points written by parsimony before version 2
+  // (format version 1: no colour step, no colour copies).
+  const unsigned char file[] = {
+      0x50, 0x44, 0x50, 0x50, 0x01, 0x10, 0x00, 0x0c, 0x00, 0x0e, 0x00, 0x00,
+      0x00, 0x4b, 0x00, 0x00, 0x00, 0x00, 0xff, 0x01, 0x3d, 0xf8, 0xbc, 0x0f,
+      0xca, 0xef, 0xc2, 0x7b, 0x75, 0x02, 0x32, 0x34, 0x52, 0xec, 0x17, 0x7e,
+      0x88, 0x94, 0xc5, 0x6c, 0x06, 0x17, 0x25, 0xe4, 0x59, 0xf5, 0xa2, 0x35,
+      0xe6, 0xca, 0xb9, 0x27, 0x3a, 0x9a, 0xec, 0x94, 0x90, 0x44, 0xa6, 0xa7,
+      0xdb, 0x78, 0xfd, 0x46, 0xf5, 0x3b, 0x0f, 0x60, 0x5e, 0x4f, 0xa5, 0x39,
+      0xe9, 0xa8, 0x4c, 0x84, 0x47, 0x33, 0x53, 0xbc, 0x0c, 0xdc, 0x44, 0xb1,
+      0xeb, 0xb3, 0x33, 0x5a, 0x29, 0x05, 0x00, 0x00, 0x12, 0x4e, 0x2c, 0x61};
+  // What that build decoded it to.
+  const std::vector<ColoredPoint> points = {
+      {0, 0, 18, 0, 0},          {16, 0, 220, 0, 233},     {12.25, 0.75, 12, 5, 176},
+      {12.5, 0.75, 220, 5, 180}, {10.5, 3.25, 220, 55, 150}, {10, 3.5, 106, 60, 143},
+      {7, 6, 17, 110, 98},       {7.25, 6, 159, 100, 106},  {7, 7, 255, 130, 98},
+      {6.5, 7.25, 214, 135, 90}, {3.5, 9.5, 38, 180, 45},   {2.75, 11.5, 218, 220, 34},
+      {0, 12, 20, 230, 0},       {16, 12, 230, 230, 233}};
+  const std::string bytes(reinterpret_cast<const char*>(file), sizeof(file));
+  PointImage image;
+  image.width = 16;
+  image.height = 12;
+  image.points = points;
+  ExpectRoundTrip(image, bytes);
+  EXPECT_EQ(internal::EncodePointImage(image, 1), bytes);
+}
+
+TEST(DppFormatTest, BadColourStepInTheHeaderIsRejected) {
+  PointImage image = FlatRegionImage(5);
+  image.colour_step = 4;
+  std::string bytes = EncodePointImage(image);
+  for (const int step : {0, 65, 255}) {
+    std::string crafted = bytes;
+    crafted[17] = static_cast<char>(step);
+    const Status status = DecodePointImage(WithValidCrc(crafted), kName).status();
+    EXPECT_EQ(status.code(), StatusCode::kDataLoss);
+    EXPECT_NE(status.message().find("colour step of " + std::to_string(step)),
+              std::string::npos)
+        << status.message();
+    ExpectOneLineNaming(status, kName);
+  }
 }
 
 }  // namespace
