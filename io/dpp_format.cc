@@ -41,10 +41,12 @@ namespace {
 // ---------------------------------------------------------------------------
 
 constexpr char kMagic[4] = {'P', 'D', 'P', 'P'};
-// Version 2 adds one header byte, the colour step, and colours that copy a
-// neighbour's (io/point_model.h). Version 1 files still decode.
+// Version 2 adds two header bytes, the colour step and the position grid,
+// and colours that copy a neighbour's (io/point_model.h). Version 1 files
+// still decode.
 constexpr uint8_t kVersion = 2;
-size_t HeaderBytes(int version) { return version >= 2 ? 18 : 17; }
+size_t HeaderBytes(int version) { return version >= 2 ? 19 : 17; }
+bool ValidPositionsPerPx(int n) { return n == 1 || n == 2 || n == 4; }
 constexpr size_t kCrcBytes = 4;
 constexpr int kMaxSide = 65535;
 // Each point costs at least five coded decisions (row step, column, three
@@ -73,6 +75,10 @@ Status CheckPointImage(const PointImage& image) {
                              std::to_string(value) + " is outside [1, 65535]");
     }
   }
+  if (!ValidPositionsPerPx(image.positions_per_px)) {
+    return InvalidArgument("PointImage.positions_per_px = " +
+                           std::to_string(image.positions_per_px) + " is not 1, 2 or 4");
+  }
   if (image.colour_step < 1 || image.colour_step > kMaxColourStep) {
     return InvalidArgument("PointImage.colour_step = " + std::to_string(image.colour_step) +
                            " is outside [1, " + std::to_string(kMaxColourStep) + "]");
@@ -84,10 +90,10 @@ Status CheckPointImage(const PointImage& image) {
   }
   for (size_t i = 0; i < image.points.size(); ++i) {
     const ColoredPoint& p = image.points[i];
-    // Rounds to [0, 4 * size] on the 1/4 px grid.
-    const auto on_grid = [](double v, int size) {
-      return std::isfinite(v) && v * kGridPerPx > -0.5 &&
-             v * kGridPerPx < size * kGridPerPx + 0.5;
+    // Rounds to [0, g size] on the grid of g positions per px.
+    const int g = image.positions_per_px;
+    const auto on_grid = [g](double v, int size) {
+      return std::isfinite(v) && v * g > -0.5 && v * g < size * g + 0.5;
     };
     if (!on_grid(p.x, image.width) || !on_grid(p.y, image.height)) {
       return InvalidArgument(
@@ -112,17 +118,19 @@ std::string EncodePointImage(const PointImage& image) {
 std::string internal::EncodePointImage(const PointImage& image, int version) {
   const Status valid = internal::CheckPointImage(image);
   CHECK(valid.ok()) << "EncodePointImage: " << valid.message();
-  CHECK(version == 2 || (version == 1 && image.colour_step == 1))
+  CHECK(version == 2 ||
+        (version == 1 && image.colour_step == 1 && image.positions_per_px == 4))
       << "EncodePointImage: version " << version << " cannot hold colour step "
-      << image.colour_step;
+      << image.colour_step << " and " << image.positions_per_px << " positions per px";
+  const int g = image.positions_per_px;
 
   std::vector<internal::QuantizedPoint> points(image.points.size());
   for (size_t i = 0; i < points.size(); ++i) {
     const ColoredPoint& p = image.points[i];
     points[i].qx =
-        static_cast<uint32_t>(std::llround(p.x * internal::kGridPerPx));
+        static_cast<uint32_t>(std::llround(p.x * g));
     points[i].qy =
-        static_cast<uint32_t>(std::llround(p.y * internal::kGridPerPx));
+        static_cast<uint32_t>(std::llround(p.y * g));
     const int step = image.colour_step;
     points[i].rgb = {static_cast<uint8_t>(p.r / step), static_cast<uint8_t>(p.g / step),
                      static_cast<uint8_t>(p.b / step)};
@@ -131,7 +139,7 @@ std::string internal::EncodePointImage(const PointImage& image, int version) {
 
   internal::RangeEncoder encoder;
   internal::CodePoints(encoder, image.width, image.height, points.size(),
-                       ColourLevels(image.colour_step), /*copy_modes=*/version >= 2, points);
+                       ColourLevels(image.colour_step), g, /*copy_modes=*/version >= 2, points);
   const std::string payload = encoder.Finish();
 
   std::string out(internal::kMagic, sizeof(internal::kMagic));
@@ -140,7 +148,10 @@ std::string internal::EncodePointImage(const PointImage& image, int version) {
   internal::PutLe(out, static_cast<uint64_t>(image.height), 2);
   internal::PutLe(out, points.size(), 4);
   internal::PutLe(out, payload.size(), 4);
-  if (version >= 2) out.push_back(static_cast<char>(image.colour_step));
+  if (version >= 2) {
+    out.push_back(static_cast<char>(image.colour_step));
+    out.push_back(static_cast<char>(g));
+  }
   out += payload;
   internal::PutLe(
       out,
@@ -234,12 +245,17 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                     ", outside [1, " + std::to_string(kMaxColourStep) +
                     "]; the file is corrupt, re-create it");
   }
+  const int per_px = version >= 2 ? data[18] : 4;
+  if (!internal::ValidPositionsPerPx(per_px)) {
+    return DataLoss(prefix + "the header gives " + std::to_string(per_px) +
+                    " positions per px, not 1, 2 or 4; the file is corrupt, re-create it");
+  }
   std::vector<internal::QuantizedPoint> points;
   // Grows as points decode: a crafted count costs memory only once the payload
   // actually yields the points.
   points.reserve(std::min<uint64_t>(count, 1u << 16));
   internal::RangeDecoder decoder(data + header_bytes, payload_bytes);
-  internal::CodePoints(decoder, width, height, count, ColourLevels(colour_step),
+  internal::CodePoints(decoder, width, height, count, ColourLevels(colour_step), per_px,
                        /*copy_modes=*/version >= 2, points);
   if (decoder.failed() || !decoder.EndedCleanly()) {
     const std::string what = decoder.failed()
@@ -254,10 +270,10 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
   image.width = width;
   image.height = height;
   image.colour_step = colour_step;
+  image.positions_per_px = per_px;
   image.points.reserve(points.size());
   for (const internal::QuantizedPoint& q : points) {
-    image.points.push_back({q.qx / double{internal::kGridPerPx},
-                            q.qy / double{internal::kGridPerPx},
+    image.points.push_back({q.qx / double(per_px), q.qy / double(per_px),
                             ColourOfIndex(q.rgb[0], colour_step),
                             ColourOfIndex(q.rgb[1], colour_step),
                             ColourOfIndex(q.rgb[2], colour_step)});

@@ -12,11 +12,13 @@
 //        9     4  point count, 0 to 2^24
 //       13     4  payload length L in bytes
 //       17     1  (V = 2 only) colour step s, 1 to 64; version 1 means s = 1
-//        H     L  payload: the points, entropy coded (see below); H = 17 or 18
+//       18     1  (V = 2 only) positions per px g: 1, 2 or 4; version 1: 4
+//        H     L  payload: the points, entropy coded (see below); H = 17 or 19
 //    H + L     4  CRC-32 (IEEE 802.3, as zlib's crc32) of bytes [0, H + L)
 //
-// Payload. Coordinates are quantized to a grid of 1/4 px: qx = round(4 x) in
-// [0, 4 width], qy = round(4 y) in [0, 4 height]. Each 8-bit colour channel c
+// Payload. Coordinates are quantized to a grid of 1/g px: qx = round(g x) in
+// [0, g width], qy = round(g y) in [0, g height]; each halving of g saves
+// about two bits a point. Each 8-bit colour channel c
 // is stored as its index floor(c / s), and decodes to the middle of its step,
 // min(255, s index + s / 2): exact for s = 1. A coarser step is for small
 // files: an emoji at 2 KB spends about 60 % of its bytes on colours, and
@@ -71,6 +73,8 @@ struct PointImage {
   // Colours are stored on steps of this many levels, 1 (exact) to
   // kMaxColourStep; see the layout above.
   int colour_step = 1;
+  // Positions are stored on a grid of 1 / positions_per_px px: 4, 2 or 1.
+  int positions_per_px = 4;
   // At most kMaxDppPoints points, in any order; duplicates are kept.
   std::vector<ColoredPoint> points;
 };
@@ -79,18 +83,19 @@ struct PointImage {
 inline constexpr int64_t kMaxDppPoints = int64_t{1} << 24;
 
 // Encodes `image` as the bytes of a .dpp file, colours on its colour step
-// (floor(c / s)). Positions are rounded to the
-// nearest multiple of 1/4 px (an error of at most 1/8 px per coordinate).
+// (floor(c / s)). Positions are rounded to the nearest multiple of
+// 1 / positions_per_px px (at 4, an error of at most 1/8 px per coordinate).
 // Preconditions (CHECKed; WritePointImage reports them as a Status instead):
-// width and height in [1, 65535], at most kMaxDppPoints points, every x finite
-// and rounding into [0, width] (x in (-1/8, width + 1/8)), likewise y.
+// width and height in [1, 65535], positions_per_px 1, 2 or 4, colour_step in
+// [1, 64], at most kMaxDppPoints points, every x finite and rounding into
+// [0, width] (at 4 positions per px, x in (-1/8, width + 1/8)), likewise y.
 // Deterministic: the bytes do not depend on the order of `image.points`.
 // Thread-safe.
 std::string EncodePointImage(const PointImage& image);
 
 // Decodes the bytes of a .dpp file; `name_for_messages` stands for the file in
 // error messages. The points come back in raster order (by y, then x, then
-// colour) at their quantized positions (multiples of 0.25).
+// colour) at their quantized positions (multiples of 1 / positions_per_px).
 // Errors, each a one-line message naming the file and saying what to do:
 //   kDataLoss         not a .dpp file (wrong magic), truncated, trailing
 //                     bytes after the checksum, a checksum mismatch, or a

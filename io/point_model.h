@@ -1,6 +1,7 @@
 // The point model of the .dpp format (io/dpp_format.h): points on the
-// 1/4 px grid, a grid of the points already coded, and the colour
-// prediction and context modelling that makes colours cheap. Internal to io/.
+// header's grid (1/4 px by default), a grid of the points already coded,
+// and the colour prediction and context modelling that makes colours cheap.
+// Internal to io/.
 #ifndef PARSIMONY_IO_POINT_MODEL_H_
 #define PARSIMONY_IO_POINT_MODEL_H_
 
@@ -22,7 +23,7 @@ namespace parsimony::io::internal {
 // The point model.
 // ---------------------------------------------------------------------------
 
-// A point on the 1/4 px grid.
+// A point on the format's grid (1/4 px unless the header says coarser).
 struct QuantizedPoint {
   uint32_t qx = 0, qy = 0;
   std::array<uint8_t, 3> rgb{};
@@ -34,7 +35,6 @@ struct QuantizedPoint {
   }
 };
 
-constexpr int kGridPerPx = 4;
 
 // Points already coded, bucketed by position so that a point's colour can be
 // predicted from its coded neighbours. Each cell remembers only its last
@@ -123,8 +123,9 @@ class ColourModel {
 
   // Colours are indices in [0, levels): the 8-bit value itself for a colour
   // step of 1, else the value divided by the step (io/dpp_format.h).
-  ColourModel(uint32_t max_qx, uint32_t max_qy, size_t num_points, int levels)
-      : grid_(max_qx, max_qy, num_points), levels_(levels) {}
+  // `per_px`: grid positions per pixel.
+  ColourModel(uint32_t max_qx, uint32_t max_qy, size_t num_points, int levels, int per_px)
+      : grid_(max_qx, max_qy, num_points), levels_(levels), per_px_(per_px) {}
 
   template <typename Coder>
   void Code(Coder& coder, std::vector<QuantizedPoint>& points, size_t i) {
@@ -274,7 +275,7 @@ class ColourModel {
           const int64_t w = std::max<int64_t>(
               1,
               (int64_t{1} << 24) /
-                  static_cast<int64_t>(near[k].d2 + kGridPerPx * kGridPerPx));
+                  static_cast<int64_t>(near[k].d2 + per_px_ * per_px_));
           const int v = points[near[k].index].rgb[c];
           sum += w * v;
           weights += w;
@@ -392,6 +393,7 @@ class ColourModel {
 
   NeighbourGrid grid_;
   int levels_ = 256;
+  int per_px_ = 4;
   bool copy_modes_ = false;
   std::array<std::array<BitModel, kMaxCopies>, kModeContexts> mode_{};
   std::array<std::array<ResidualModel, 4>, 2> copy_residual_{};
@@ -406,9 +408,9 @@ class ColourModel {
 // structural error (coder.failed()).
 template <typename Coder>
 void CodePoints(Coder& coder, int width, int height, size_t num_points, int colour_levels,
-                bool copy_modes, std::vector<QuantizedPoint>& points) {
-  const auto max_qx = static_cast<uint32_t>(width) * kGridPerPx;
-  const auto max_qy = static_cast<uint32_t>(height) * kGridPerPx;
+                int per_px, bool copy_modes, std::vector<QuantizedPoint>& points) {
+  const auto max_qx = static_cast<uint32_t>(width) * per_px;
+  const auto max_qy = static_cast<uint32_t>(height) * per_px;
   // Whether the next point shares the row depends on how much of the row is
   // left after the previous one, so the row step is coded in contexts of
   // where the previous point lies, in eighths of the width.
@@ -416,7 +418,7 @@ void CodePoints(Coder& coder, int width, int height, size_t num_points, int colo
   std::vector<UintModel> row_step(kRowStepContexts, UintModel(max_qy));
   UintModel column_step(max_qx);
   FixedWidthModel column(FloorLog2(max_qx) + 1);
-  ColourModel colours(max_qx, max_qy, num_points, colour_levels);
+  ColourModel colours(max_qx, max_qy, num_points, colour_levels, per_px);
   colours.set_copy_modes(copy_modes);
 
   uint32_t previous_qx = 0, previous_qy = 0;

@@ -51,11 +51,19 @@ void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json
   (*result)["psnr_db"] = io::Psnr(reference, decoded);
 }
 
-io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, int colour_step) {
+// How finely a .dpp file stores colours and positions (io/dpp_format.h).
+struct Steps {
+  int colour = 1;
+  int positions_per_px = 4;
+};
+
+io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, const Steps& steps) {
   io::PointImage out;
   out.width = points.width;
   out.height = points.height;
-  out.colour_step = colour_step;
+  out.colour_step = steps.colour;
+  out.positions_per_px = steps.positions_per_px;
+  const int colour_step = steps.colour;
   // The colours as the decoder will see them, so that what is measured here
   // (AddQuality) is what the file holds.
   const auto quantized = [colour_step](double c) {
@@ -118,9 +126,15 @@ class DppCompressCommand final : public Command {
                  "to 1e-5)", Bounds::Closed(0, 1e7).Or(-1, "no cap"),
                  "CompressionOptions.max_points");
     flags.AddInt("colour-step", &colour_step_,
-                 "colours are stored in steps of this many levels (1: exact; coarser steps "
-                 "leave bytes for more points)",
-                 Bounds::Closed(1, io::kMaxColourStep), "PointImage.colour_step");
+                 "colours are stored in steps of this many levels, 1 (exact) to 64; coarser "
+                 "steps leave bytes for more points (default with --bytes or --points: from "
+                 "the error the points leave, else 1)",
+                 Bounds::Closed(1, io::kMaxColourStep).Or(0, "auto"), "PointImage.colour_step");
+    flags.AddDouble("position-step", &position_step_,
+                    "positions are stored on a grid of this many px: 0.25, 0.5 or 1; coarser "
+                    "grids leave bytes for more points (default with --bytes or --points: 0.5 "
+                    "where points lie 6 px apart or more, else 0.25)",
+                    Bounds::Closed(0.25, 1).Or(0, "auto"), "CompressionOptions.position_step_px");
     flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "CompressRunOptions.num_chains");
     flags.AddInt("tile", &tiles_.tile_px,
@@ -129,6 +143,14 @@ class DppCompressCommand final : public Command {
                  Bounds::Closed(64, 65535), "TileOptions.tile_px");
   }
   Status CheckOptions() const override {
+    if (position_step_ != 0 && position_step_ != 0.25 && position_step_ != 0.5 &&
+        position_step_ != 1) {
+      std::ostringstream step;
+      step << position_step_;
+      return InvalidArgument("--position-step " + step.str() +
+                             ": the .dpp format stores positions on a grid of 0.25, 0.5 or 1 px; "
+                             "give one of these");
+    }
     if (!bytes_text_.empty()) {
       const int64_t n = ParseByteCount(bytes_text_);
       if (n <= 0 || n > kMaxBytes) {
@@ -151,8 +173,7 @@ class DppCompressCommand final : public Command {
       if (!flags_->WasSet("alpha")) o.model.alpha = 1e-5;
     }
     if (points_ >= 0) o.model.max_points = points_;
-    // The bytes of the header and the four corners: what no budget can
-    // spend on points.
+    const bool sized = points_ >= 0 || budget > 0;
     const int64_t smallest =
         budget > 0 ? static_cast<int64_t>(io::EncodePointImage(CornersOnly(image->pixels)).size())
                    : 0;
@@ -170,6 +191,9 @@ class DppCompressCommand final : public Command {
         o.proposals = std::max<int64_t>(30000, int64_t{60} * o.model.max_points);
       }
     }
+    o.model.position_step_px = position_step_ > 0 ? position_step_
+                               : sized ? AutoPositionStep(image->pixels, o.model.max_points)
+                                       : 0.25;
     o.seed = ctx.seed;
     o.image_id = ctx.image_id;
     OpenMpExecutor executor(ctx.num_threads);
@@ -178,16 +202,37 @@ class DppCompressCommand final : public Command {
     const bool tiled = image->pixels.cols > tiles_.tile_px || image->pixels.rows > tiles_.tile_px;
     if (tiled) {
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
-      return RunTiled(ctx, image->pixels, gray, budget, smallest, o, executor);
+      return RunTiled(ctx, image->pixels, gray, budget, smallest, sized, o, executor);
     }
-    StatusOr<dpp::CompressedImage> points =
-        dpp::CompressImage(image->pixels, o, executor, callback, &summary);
+    StatusOr<dpp::CompressedImage> points = [&]() -> StatusOr<dpp::CompressedImage> {
+      if (budget <= 0) return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
+      // The point count from the bytes per point of the greedy start, so
+      // that the chain anneals about the points the file will hold: grown
+      // afterwards, points are placed greedily, not annealed (a start from
+      // a fixed 3.5 bytes a point left 2 KB emoji a third short).
+      StatusOr<dpp::CompressedImage> start =
+          dpp::GreedyPoints(image->pixels, o.model.max_points, o.model);
+      if (!start.ok()) return start.status();
+      const int n = static_cast<int>(start->points.size()) - 4;
+      // The steps the result will likely take: an annealed set of this
+      // size leaves about kAnnealedErrorPerGreedy of the greedy one's error.
+      const Steps steps = StepsFor(image->pixels, *start, o.model, sized, kAnnealedErrorPerGreedy);
+      const int64_t size = static_cast<int64_t>(
+          io::EncodePointImage(ToPointImage(*start, gray, steps)).size());
+      const double per_point = n > 0 ? std::max(0.5, double(size - smallest) / n) : kStartBytesPerPoint;
+      o.model.max_points = PointsFor(0.985 * budget, smallest, kAnnealedBytesPerGreedy * per_point);
+      if (!flags_->WasSet("proposals")) {
+        o.proposals = std::max<int64_t>(30000, int64_t{60} * o.model.max_points);
+      }
+      return dpp::CompressImageFrom(image->pixels, *start, o, executor, callback, &summary);
+    }();
     if (!points.ok()) return points.status();
-    io::PointImage out = ToPointImage(*points, gray, colour_step_);
+    const Steps steps = StepsFor(image->pixels, *points, o.model, sized);
+    io::PointImage out = ToPointImage(*points, gray, steps);
     std::string bytes = io::EncodePointImage(out);
     int resizes = 0;
     if (budget > 0) {
-      PARSIMONY_RETURN_IF_ERROR(FitToBudget(image->pixels, gray, budget, smallest, o.model,
+      PARSIMONY_RETURN_IF_ERROR(FitToBudget(image->pixels, gray, budget, smallest, o.model, steps,
                                             &*points, &out, &bytes, &resizes));
       if (static_cast<double>(bytes.size()) < 0.9 * budget) {
         std::fprintf(stderr,
@@ -219,7 +264,7 @@ class DppCompressCommand final : public Command {
   // runs): resizing the merged set would need the whole image's statistics
   // in memory, which is what tiles avoid.
   StatusOr<nlohmann::json> RunTiled(const JobContext& ctx, const cv::Mat& image, bool gray,
-                                    int64_t budget, int64_t fixed,
+                                    int64_t budget, int64_t fixed, bool sized,
                                     const dpp::CompressRunOptions& o,
                                     ParallelExecutor& executor) const {
     TiledCompressionOptions t;
@@ -231,11 +276,13 @@ class DppCompressCommand final : public Command {
     t.total_points = o.model.max_points;
     io::PointImage out;
     std::string bytes;
+    Steps steps;
     int runs = 0;
     for (; runs < 3; ++runs) {
       StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
       if (!points.ok()) return points.status();
-      out = ToPointImage(*points, gray, colour_step_);
+      if (runs == 0) steps = StepsFor(image, *points, o.model, sized);
+      out = ToPointImage(*points, gray, steps);
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
       if (budget <= 0 || (size <= budget && size >= std::ceil(0.9 * budget))) break;
@@ -278,6 +325,49 @@ class DppCompressCommand final : public Command {
     return result;
   }
 
+  // A sized file (--bytes, --points) stores positions on a 1/2 px grid where
+  // points lie 6 px apart or more: two bits a point saved, which buy more
+  // points than the 1/8 px they move costs (emoji at 2 and 4 KB: SSIM
+  // +0.003 and +0.002; a 1 px grid gained at 1 KB and lost at 2 KB).
+  static double AutoPositionStep(const cv::Mat& image, int max_points) {
+    if (max_points < 0) return 0.25;
+    const double spacing = std::sqrt(double(image.total()) / std::max(1, max_points));
+    return spacing >= 6 ? 0.5 : 0.25;
+  }
+
+  // The storage steps of a result: as given, or for a sized file the coarsest
+  // colour step (a power of two up to 16) whose rounding error is small
+  // beside the error the points leave, s^2 <= kColourStepPerError * MSE
+  // (8-bit units; rounding adds s^2 / 12 to a vertex, less inside its
+  // triangles). Colours are most of a small file: an emoji at 2 KB gained
+  // SSIM 0.940 -> 0.948 from step 1 to 16. Unsized runs keep colours exact.
+  // `error_scale` multiplies the error measured.
+  Steps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
+                 const dpp::CompressionOptions& model, bool sized, double error_scale = 1) const {
+    Steps steps;
+    steps.positions_per_px = static_cast<int>(std::lround(1 / model.position_step_px));
+    if (colour_step_ > 0) {
+      steps.colour = colour_step_;
+    } else if (sized) {
+      cv::Mat reference = image;
+      if (image.depth() != CV_8U) {
+        image.convertTo(reference, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
+      }
+      const cv::Mat decoded = dpp::RenderPoints(points, image.channels(), 1.0);
+      const double mse = error_scale * cv::norm(reference, decoded, cv::NORM_L2SQR) /
+                         (static_cast<double>(image.total()) * image.channels());
+      while (steps.colour < 16 && 4.0 * steps.colour * steps.colour <= kColourStepPerError * mse) {
+        steps.colour *= 2;
+      }
+    }
+    return steps;
+  }
+  static constexpr double kColourStepPerError = 1.2;
+  static constexpr double kAnnealedErrorPerGreedy = 0.4;
+  // Annealed points cost more bytes than greedy ones: they crowd the edges,
+  // where colours change (emoji at 2 and 8 KB: 1.04-1.35 times).
+  static constexpr double kAnnealedBytesPerGreedy = 1.2;
+
   // A start for the point count of a byte budget; FitToBudget corrects it
   // from the sizes it measures.
   static constexpr double kStartBytesPerPoint = 3.5;
@@ -308,8 +398,9 @@ class DppCompressCommand final : public Command {
   // pixel used is fine; above the budget the set shrinks until it fits.
   // `fixed`: the bytes of the header and corners.
   Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
-                     const dpp::CompressionOptions& model, dpp::CompressedImage* points,
-                     io::PointImage* out, std::string* bytes, int* resizes) const {
+                     const dpp::CompressionOptions& model, const Steps& steps,
+                     dpp::CompressedImage* points, io::PointImage* out, std::string* bytes,
+                     int* resizes) const {
     const int64_t goal = static_cast<int64_t>(std::ceil(0.97 * budget));
     // The largest file within the budget so far.
     dpp::CompressedImage best_points;
@@ -336,7 +427,7 @@ class DppCompressCommand final : public Command {
       const bool grew = resized->points.size() > points->points.size();
       if (size < goal && !grew) break;  // nothing left to add
       *points = std::move(resized).value();
-      *out = ToPointImage(*points, gray, colour_step_);
+      *out = ToPointImage(*points, gray, steps);
       *bytes = io::EncodePointImage(*out);
     }
     const int64_t size = static_cast<int64_t>(bytes->size());
@@ -355,7 +446,8 @@ class DppCompressCommand final : public Command {
   dpp::CompressRunOptions options_;
   TileOptions tiles_;
   int points_ = -1;
-  int colour_step_ = 1;
+  int colour_step_ = 0;       // 0: StepsFor chooses
+  double position_step_ = 0;  // 0: AutoPositionStep chooses
   std::string bytes_text_;
   const FlagParser* flags_ = nullptr;
 };

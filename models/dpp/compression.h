@@ -222,6 +222,22 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
                                         const TemperingCallback& callback = {},
                                         RunSummary* summary = nullptr);
 
+// The start CompressImage anneals from: `points` points (besides the
+// corners) placed greedily where the error is largest, colours refit. For
+// sizing a run by its file: its bytes per point are close to the annealed
+// result's. Deterministic.
+StatusOr<CompressedImage> GreedyPoints(const cv::Mat& image, int points,
+                                       const CompressionOptions& options);
+
+// CompressImage from `start` (a compression of `image`, e.g. GreedyPoints)
+// grown or shrunk greedily to options.model.max_points when that is set,
+// annealed from the refinement temperature.
+StatusOr<CompressedImage> CompressImageFrom(const cv::Mat& image, const CompressedImage& start,
+                                            const CompressRunOptions& options,
+                                            ParallelExecutor& executor,
+                                            const TemperingCallback& callback = {},
+                                            RunSummary* summary = nullptr);
+
 // `points` (a result of CompressImage for `image`) grown or shrunk to
 // `target` points besides the corners, by InsertAtLargestErrors or
 // RemoveCheapest, colours refit. For rate control: the file size grows with

@@ -93,6 +93,44 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   return AnnealAndFinish(problem, start, options, /*refine=*/greedy, executor, callback, summary);
 }
 
+StatusOr<CompressedImage> GreedyPoints(const cv::Mat& image, int points,
+                                       const CompressionOptions& options) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
+  CompressionOptions o = options;
+  o.max_points = std::max(0, points);
+  auto problem = std::make_shared<CompressionProblem>(image, o);
+  CompressionModel model(problem);
+  model.GrowGreedily(o.max_points, /*tested=*/false);
+  const CompressionModel::Snapshot s = model.Save();
+  CompressedImage out;
+  out.width = image.cols;
+  out.height = image.rows;
+  out.points = s.points;
+  out.colors = s.colors;
+  return out;
+}
+
+StatusOr<CompressedImage> CompressImageFrom(const cv::Mat& image, const CompressedImage& start,
+                                            const CompressRunOptions& options,
+                                            ParallelExecutor& executor,
+                                            const TemperingCallback& callback,
+                                            RunSummary* summary) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
+  if (start.width != image.cols || start.height != image.rows || start.points.size() < 4 ||
+      start.colors.size() != start.points.size()) {
+    return InvalidArgument("CompressImageFrom: the start is not a compression of this image");
+  }
+  auto problem = std::make_shared<CompressionProblem>(image, options.model);
+  CompressionModel model(problem);
+  model.Restore({start.points, start.colors});
+  const int cap = options.model.max_points;
+  if (cap >= 0 && model.num_points() < cap) model.GrowGreedily(cap, /*tested=*/false);
+  if (cap >= 0 && model.num_points() > cap) model.RemoveCheapest(model.num_points() - cap);
+  return AnnealAndFinish(problem, model, options, /*refine=*/true, executor, callback, summary);
+}
+
 double ResidualError(const cv::Mat& image, int points) {
   CompressionOptions o;
   o.max_points = points;

@@ -179,9 +179,13 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   // Tested candidates fail often where the largest errors sit on sharp
   // edges (late in a budget, most of them): a few points to add may take
   // hundreds of tries (at 4x + 100, a 2 KB emoji stopped 20 % short).
+  // Below the error 8-bit rounding leaves (half a level a channel) no point
+  // pays: a simple image stops growing there instead of filling a budget
+  // with points no file needs.
+  const double negligible = channels * (0.5 / 255) * (0.5 / 255);
   int inserted = 0, tried = 0;
   for (const int i : order) {
-    if (inserted >= count || tried > 8 * count + 1000 || error[i] <= 0) break;
+    if (inserted >= count || tried > 8 * count + 1000 || error[i] <= negligible) break;
     const int x = i % w, y = i / w;
     const int gx = static_cast<int>(x / spacing), gy = static_cast<int>(y / spacing);
     bool free = true;

@@ -21,9 +21,10 @@ namespace {
 
 constexpr char kName[] = "points.dpp";
 
-// A point as the decoder returns it: on the 1/4 px grid.
-ColoredPoint Quantized(const ColoredPoint& p) {
-  return {std::round(p.x * 4) / 4, std::round(p.y * 4) / 4, p.r, p.g, p.b};
+// A point as the decoder returns it: on the grid of `per_px` positions a
+// pixel.
+ColoredPoint Quantized(const ColoredPoint& p, int per_px = 4) {
+  return {std::round(p.x * per_px) / per_px, std::round(p.y * per_px) / per_px, p.r, p.g, p.b};
 }
 
 auto Key(const ColoredPoint& p) {
@@ -31,9 +32,9 @@ auto Key(const ColoredPoint& p) {
 }
 
 // `points` quantized and in the decoder's order.
-std::vector<ColoredPoint> Expected(const std::vector<ColoredPoint>& points) {
+std::vector<ColoredPoint> Expected(const std::vector<ColoredPoint>& points, int per_px = 4) {
   std::vector<ColoredPoint> q;
-  for (const ColoredPoint& p : points) q.push_back(Quantized(p));
+  for (const ColoredPoint& p : points) q.push_back(Quantized(p, per_px));
   std::sort(q.begin(), q.end(),
             [](const ColoredPoint& a, const ColoredPoint& b) {
               return Key(a) < Key(b);
@@ -165,7 +166,8 @@ void ExpectRoundTrip(const PointImage& image, const std::string& bytes) {
   ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
   EXPECT_EQ(decoded->width, image.width);
   EXPECT_EQ(decoded->height, image.height);
-  const std::vector<ColoredPoint> expected = Expected(image.points);
+  EXPECT_EQ(decoded->positions_per_px, image.positions_per_px);
+  const std::vector<ColoredPoint> expected = Expected(image.points, image.positions_per_px);
   ASSERT_EQ(decoded->points.size(), expected.size());
   for (size_t i = 0; i < expected.size(); ++i) {
     const ColoredPoint& a = decoded->points[i];
@@ -275,7 +277,7 @@ TEST(DppFormatTest, RoundTripsEmptyPointList) {
   image.width = 640;
   image.height = 480;
   const std::string bytes = EncodePointImage(image);
-  EXPECT_LE(bytes.size(), 26u);
+  EXPECT_LE(bytes.size(), 27u);
   ExpectRoundTrip(image, bytes);
 }
 
@@ -345,6 +347,8 @@ TEST(DppFormatTest, WriteRejectsInvalidImagesNamingTheField) {
   cases.back().image.points[0].y = -0.2;
   cases.push_back({good, "PointImage.points[0]"});
   cases.back().image.points[0].x = std::numeric_limits<double>::quiet_NaN();
+  cases.push_back({good, "PointImage.positions_per_px = 3"});
+  cases.back().image.positions_per_px = 3;
   cases.push_back({good, "PointImage.colour_step = 0"});
   cases.back().image.colour_step = 0;
   cases.push_back({good, "PointImage.colour_step = 65"});
@@ -463,7 +467,7 @@ TEST(DppFormatTest, GarbagePayloadWithValidChecksumFailsCleanly) {
   int failures = 0;
   for (int trial = 0; trial < 300; ++trial) {
     std::string crafted = bytes;
-    const size_t first = 17 + static_cast<size_t>(trial) % (bytes.size() - 21);
+    const size_t first = 19 + static_cast<size_t>(trial) % (bytes.size() - 23);
     for (size_t i = first; i < bytes.size() - 4; ++i) {
       if (trial % 2 == 0 || i == first)
         crafted[i] = static_cast<char>(byte(rng));
@@ -538,6 +542,26 @@ TEST(DppFormatTest, ColourStepsDecodeToTheMiddleOfTheirStep) {
   }
 }
 
+TEST(DppFormatTest, CoarserPositionGridsCostLessAndRoundTrip) {
+  // Duplicates after rounding are kept, as at any grid.
+  size_t previous = std::numeric_limits<size_t>::max();
+  for (const int per_px : {4, 2, 1}) {
+    PointImage image = FlatRegionImage(6);
+    image.positions_per_px = per_px;
+    const std::string bytes = EncodePointImage(image);
+    std::printf("%d positions per px: %zu bytes\n", per_px, bytes.size());
+    ExpectRoundTrip(image, bytes);
+    EXPECT_LT(bytes.size(), previous);
+    previous = bytes.size();
+  }
+  PointImage edge;
+  edge.width = 3;
+  edge.height = 2;
+  edge.positions_per_px = 1;
+  edge.points = {{0, 0, 1, 2, 3}, {3, 2, 4, 5, 6}, {3.4, 1.6, 7, 8, 9}};
+  ExpectRoundTrip(edge, EncodePointImage(edge));
+}
+
 TEST(DppFormatTest, ReadsVersion1Files) {
   // A 16 x 12 image of 14 points written by parsimony before version 2
   // (format version 1: no colour step, no colour copies).
@@ -566,7 +590,7 @@ TEST(DppFormatTest, ReadsVersion1Files) {
   EXPECT_EQ(internal::EncodePointImage(image, 1), bytes);
 }
 
-TEST(DppFormatTest, BadColourStepInTheHeaderIsRejected) {
+TEST(DppFormatTest, BadGridsInTheHeaderAreRejected) {
   PointImage image = FlatRegionImage(5);
   image.colour_step = 4;
   std::string bytes = EncodePointImage(image);
@@ -576,6 +600,16 @@ TEST(DppFormatTest, BadColourStepInTheHeaderIsRejected) {
     const Status status = DecodePointImage(WithValidCrc(crafted), kName).status();
     EXPECT_EQ(status.code(), StatusCode::kDataLoss);
     EXPECT_NE(status.message().find("colour step of " + std::to_string(step)),
+              std::string::npos)
+        << status.message();
+    ExpectOneLineNaming(status, kName);
+  }
+  for (const int per_px : {0, 3, 8}) {
+    std::string crafted = bytes;
+    crafted[18] = static_cast<char>(per_px);
+    const Status status = DecodePointImage(WithValidCrc(crafted), kName).status();
+    EXPECT_EQ(status.code(), StatusCode::kDataLoss);
+    EXPECT_NE(status.message().find(std::to_string(per_px) + " positions per px"),
               std::string::npos)
         << status.message();
     ExpectOneLineNaming(status, kName);
