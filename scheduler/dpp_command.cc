@@ -174,6 +174,7 @@ class DppCompressCommand final : public Command {
     }
     if (points_ >= 0) o.model.max_points = points_;
     const bool sized = points_ >= 0 || budget > 0;
+    const bool tiled = image->pixels.cols > tiles_.tile_px || image->pixels.rows > tiles_.tile_px;
     const int64_t smallest =
         budget > 0 ? static_cast<int64_t>(io::EncodePointImage(CornersOnly(image->pixels)).size())
                    : 0;
@@ -183,7 +184,10 @@ class DppCompressCommand final : public Command {
                                "least " + std::to_string(smallest) + " bytes (header and the "
                                "four corners); give at least that");
       }
-      o.model.max_points = PointsFor(0.95 * budget, smallest, kStartBytesPerPoint);
+      // Tiles run at this count; a whole image places this many points
+      // greedily to measure their bytes (below), the count it was tuned at.
+      o.model.max_points = tiled ? PointsFor(0.985 * budget, smallest, kStartBytesPerPoint)
+                                 : PointsFor(0.95 * budget, smallest, kGreedyBytesPerPoint);
       if (!flags_->WasSet("proposals")) {
         // 60 a point: at 4 KB on 512 x 512, SSIM within 0.001 of 100 a
         // point in 60 % of the time (clipart 0.9939 / 0.9948, Kodak 0.345 /
@@ -199,7 +203,6 @@ class DppCompressCommand final : public Command {
     OpenMpExecutor executor(ctx.num_threads);
     RunSummary summary;
     TemperingCallback callback = ctx.monitor->Callback("dpp compress: " + ctx.input);
-    const bool tiled = image->pixels.cols > tiles_.tile_px || image->pixels.rows > tiles_.tile_px;
     if (tiled) {
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
       return RunTiled(ctx, image->pixels, gray, budget, smallest, sized, o, executor);
@@ -285,11 +288,14 @@ class DppCompressCommand final : public Command {
       out = ToPointImage(*points, gray, steps);
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
-      if (budget <= 0 || (size <= budget && size >= std::ceil(0.9 * budget))) break;
+      // The window, [0.97, 1] of the budget while reruns are left (bytes
+      // left unused are quality given away), [0.9, 1] at the last.
+      const double low = runs < 2 ? 0.97 : 0.9;
+      if (budget <= 0 || (size <= budget && size >= std::ceil(low * budget))) break;
       if (ctx.monitor->cut()) break;  // no rerun past --time-limit
       const double per_point =
           std::max(0.5, double(size - fixed) / std::max<size_t>(1, out.points.size() - 4));
-      const int next = PointsFor(0.95 * budget, fixed, per_point);
+      const int next = PointsFor(0.985 * budget, fixed, per_point);
       if (size < budget && next <= t.total_points) break;  // the image needs no more
       t.total_points = next;
     }
@@ -339,8 +345,9 @@ class DppCompressCommand final : public Command {
   // colour step (a power of two up to 16) whose rounding error is small
   // beside the error the points leave, s^2 <= kColourStepPerError * MSE
   // (8-bit units; rounding adds s^2 / 12 to a vertex, less inside its
-  // triangles). Colours are most of a small file: an emoji at 2 KB gained
-  // SSIM 0.940 -> 0.948 from step 1 to 16. Unsized runs keep colours exact.
+  // triangles, so at most a tenth of the error). Colours are most of a small
+  // file: the 14 emoji at 2 KB went from SSIM 0.940 at step 1 to 0.948 at 8
+  // or 16; at 8 KB, 16 lost to 8. Unsized runs keep colours exact.
   // `error_scale` multiplies the error measured.
   Steps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
                  const dpp::CompressionOptions& model, bool sized, double error_scale = 1) const {
@@ -370,7 +377,9 @@ class DppCompressCommand final : public Command {
 
   // A start for the point count of a byte budget; FitToBudget corrects it
   // from the sizes it measures.
-  static constexpr double kStartBytesPerPoint = 3.5;
+  // (Version 2 files of 512 x 512 emoji and Kodak photos: 1.9-2.8.)
+  static constexpr double kStartBytesPerPoint = 2.6;
+  static constexpr double kGreedyBytesPerPoint = 3.5;
 
   static int PointsFor(double bytes, int64_t fixed, double per_point) {
     return std::max(0, static_cast<int>((bytes - static_cast<double>(fixed)) / per_point));
