@@ -163,9 +163,15 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   cv::boxFilter(map, map, -1, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
   std::vector<int> order(error.size());
   for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
+  const auto larger = [&](int a, int b) {
     return error[a] != error[b] ? error[a] > error[b] : a < b;
-  });
+  };
+  // Only the head of the order is ever read, as a rule: sorting all pixels
+  // took 14 % of a 4 KB compression. The rest is sorted if the loop gets
+  // there, so the order is the full sort's either way.
+  size_t sorted = std::min(order.size(), size_t{16} * static_cast<size_t>(count) + 4096);
+  std::nth_element(order.begin(), order.begin() + static_cast<long>(sorted), order.end(), larger);
+  std::sort(order.begin(), order.begin() + static_cast<long>(sorted), larger);
   // Chosen pixels on a grid of `spacing` cells: a candidate closer than
   // `spacing` to a chosen one or to a vertex is skipped.
   const int gw = static_cast<int>(std::ceil(w / spacing)) + 1;
@@ -184,7 +190,12 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   // with points no file needs.
   const double negligible = channels * (0.5 / 255) * (0.5 / 255);
   int inserted = 0, tried = 0;
-  for (const int i : order) {
+  for (size_t next = 0; next < order.size(); ++next) {
+    if (next == sorted) {
+      std::sort(order.begin() + static_cast<long>(sorted), order.end(), larger);
+      sorted = order.size();
+    }
+    const int i = order[next];
     if (inserted >= count || tried > 8 * count + 1000 || error[i] <= negligible) break;
     const int x = i % w, y = i / w;
     const int gx = static_cast<int>(x / spacing), gy = static_cast<int>(y / spacing);
