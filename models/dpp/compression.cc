@@ -316,6 +316,16 @@ CompressionModel::Snapshot CompressionModel::Save() const {
 
 void CompressionModel::Restore(const Snapshot& snapshot) { Rebuild(snapshot); }
 
+CompressedImage CompressionModel::Result() const {
+  const Snapshot s = Save();
+  CompressedImage out;
+  out.width = problem_->width;
+  out.height = problem_->height;
+  out.points = s.points;
+  out.colors = s.colors;
+  return out;
+}
+
 double CompressionModel::RecomputeEnergy() const {
   double sum = 0;
   for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) sum += FaceError(f);

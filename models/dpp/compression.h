@@ -106,6 +106,8 @@ class CompressionModel {
 
   int num_points() const { return static_cast<int>(points_.size()); }
   double RecomputeEnergy() const;
+  // The points and colours as a result (Save, with the image's size).
+  CompressedImage Result() const;
 
   // Every vertex colour (corners included) at the joint least-squares optimum
   // of the fidelity term for the current triangulation: the sparse normal

@@ -23,13 +23,7 @@ CompressedImage Finish(const std::shared_ptr<CompressionProblem>& problem,
   best.Restore(state);
   best.SnapToGrid(problem->options.position_step_px);
   best.RefitColors();
-  const CompressionModel::Snapshot refit = best.Save();
-  CompressedImage out;
-  out.width = problem->width;
-  out.height = problem->height;
-  out.points = refit.points;
-  out.colors = refit.colors;
-  return out;
+  return best.Result();
 }
 
 // Anneals replicas of `start` as `options` say (from the refinement
@@ -102,13 +96,7 @@ StatusOr<CompressedImage> GreedyPoints(const cv::Mat& image, int points,
   auto problem = std::make_shared<CompressionProblem>(image, o);
   CompressionModel model(problem);
   model.GrowGreedily(o.max_points, /*tested=*/false);
-  const CompressionModel::Snapshot s = model.Save();
-  CompressedImage out;
-  out.width = image.cols;
-  out.height = image.rows;
-  out.points = s.points;
-  out.colors = s.colors;
-  return out;
+  return model.Result();
 }
 
 StatusOr<CompressedImage> CompressImageFrom(const cv::Mat& image, const CompressedImage& start,

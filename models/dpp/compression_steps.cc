@@ -337,13 +337,7 @@ StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedI
   if (model.num_points() > target) model.RemoveCheapest(model.num_points() - target);
   model.SnapToGrid(o.position_step_px);
   model.RefitColors();
-  const CompressionModel::Snapshot s = model.Save();
-  CompressedImage out;
-  out.width = image.cols;
-  out.height = image.rows;
-  out.points = s.points;
-  out.colors = s.colors;
-  return out;
+  return model.Result();
 }
 
 }  // namespace parsimony::models::dpp
