@@ -120,7 +120,7 @@ class DppCompressCommand final : public Command {
                     "CompressionOptions.poisson");
     flags.AddInt("proposals", &options_.proposals,
                  "proposals of the annealing (with --bytes the default is 60 per point, at "
-                 "least 30000)",
+                 "least 90000)",
                  Bounds::Closed(1000, 1e10), "CompressRunOptions.proposals");
     flags.AddInt("points", &points_, "at most this many points (a size target; α then defaults "
                  "to 1e-5)", Bounds::Closed(0, 1e7).Or(-1, "no cap"),
@@ -189,10 +189,7 @@ class DppCompressCommand final : public Command {
       o.model.max_points = tiled ? PointsFor(0.985 * budget, smallest, kStartBytesPerPoint)
                                  : PointsFor(0.95 * budget, smallest, kGreedyBytesPerPoint);
       if (!flags_->WasSet("proposals")) {
-        // 60 a point: at 4 KB on 512 x 512, SSIM within 0.001 of 100 a
-        // point in 60 % of the time (clipart 0.9939 / 0.9948, Kodak 0.345 /
-        // 0.353).
-        o.proposals = std::max<int64_t>(30000, int64_t{60} * o.model.max_points);
+        o.proposals = DefaultProposals(o.model.max_points);
       }
     }
     o.model.position_step_px = position_step_ > 0 ? position_step_
@@ -225,7 +222,7 @@ class DppCompressCommand final : public Command {
       const double per_point = n > 0 ? std::max(0.5, double(size - smallest) / n) : kStartBytesPerPoint;
       o.model.max_points = PointsFor(0.985 * budget, smallest, kAnnealedBytesPerGreedy * per_point);
       if (!flags_->WasSet("proposals")) {
-        o.proposals = std::max<int64_t>(30000, int64_t{60} * o.model.max_points);
+        o.proposals = DefaultProposals(o.model.max_points);
       }
       return dpp::CompressImageFrom(image->pixels, *start, o, executor, callback, &summary);
     }();
@@ -374,6 +371,16 @@ class DppCompressCommand final : public Command {
   // Annealed points cost more bytes than greedy ones: they crowd the edges,
   // where colours change (emoji at 2 and 8 KB: 1.04-1.35 times).
   static constexpr double kAnnealedBytesPerGreedy = 1.2;
+
+  // 60 a point: at 4 KB on 512 x 512, SSIM within 0.001 of 100 a point in
+  // 60 % of the time (clipart 0.9939 / 0.9948, Kodak 0.345 / 0.353). At
+  // least 90,000: small files are far from converged at 60 a point (the 14
+  // emoji at 1 and 2 KB: SSIM 0.920 / 0.950 at 30,000, 0.926 / 0.954 at
+  // 60,000, 0.928 / 0.959 at 90,000), and each proposal costs more where
+  // the triangles are large, about 5 s an image at 90,000 on one core.
+  static int64_t DefaultProposals(int points) {
+    return std::max<int64_t>(90000, int64_t{60} * points);
+  }
 
   // A start for the point count of a byte budget; FitToBudget corrects it
   // from the sizes it measures.
