@@ -382,10 +382,12 @@ class DppCompressCommand final : public Command {
     return std::max<int64_t>(90000, int64_t{60} * points);
   }
 
-  // A start for the point count of a byte budget; FitToBudget corrects it
-  // from the sizes it measures.
-  // (Version 2 files of 512 x 512 emoji and Kodak photos: 1.9-2.8.)
+  // A start for the point count of a byte budget in tiles, corrected by
+  // reruns from the sizes measured (version 2 files of 512 x 512 emoji and
+  // Kodak photos take 1.9-2.8 bytes a point).
   static constexpr double kStartBytesPerPoint = 2.6;
+  // The count a whole image's greedy start is measured at (the constants
+  // below were tuned at it).
   static constexpr double kGreedyBytesPerPoint = 3.5;
 
   static int PointsFor(double bytes, int64_t fixed, double per_point) {
