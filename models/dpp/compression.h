@@ -218,6 +218,11 @@ struct CompressRunOptions {
   Status Check() const;
 };
 
+// OK if `points` can be a compression of `image` (its size, the corners,
+// a colour per point), else kInvalidArgument starting with `caller`.
+Status CheckCompressionOf(const cv::Mat& image, const CompressedImage& points,
+                          const char* caller);
+
 // Compresses `image` (CV_8UC1 or CV_8UC3) to colored points.
 StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunOptions& options,
                                         ParallelExecutor& executor,

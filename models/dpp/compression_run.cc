@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <string>
 
 #include <glog/logging.h>
 
@@ -87,6 +88,16 @@ StatusOr<CompressedImage> CompressImage(const cv::Mat& image, const CompressRunO
   return AnnealAndFinish(problem, start, options, /*refine=*/greedy, executor, callback, summary);
 }
 
+Status CheckCompressionOf(const cv::Mat& image, const CompressedImage& points,
+                          const char* caller) {
+  if (points.width != image.cols || points.height != image.rows || points.points.size() < 4 ||
+      points.colors.size() != points.points.size()) {
+    return InvalidArgument(std::string(caller) +
+                           ": the points are not a compression of this image");
+  }
+  return Status::Ok();
+}
+
 StatusOr<CompressedImage> GreedyPoints(const cv::Mat& image, int points,
                                        const CompressionOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
@@ -106,10 +117,7 @@ StatusOr<CompressedImage> CompressImageFrom(const cv::Mat& image, const Compress
                                             RunSummary* summary) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
-  if (start.width != image.cols || start.height != image.rows || start.points.size() < 4 ||
-      start.colors.size() != start.points.size()) {
-    return InvalidArgument("CompressImageFrom: the start is not a compression of this image");
-  }
+  PARSIMONY_RETURN_IF_ERROR(CheckCompressionOf(image, start, "CompressImageFrom"));
   auto problem = std::make_shared<CompressionProblem>(image, options.model);
   CompressionModel model(problem);
   model.Restore({start.points, start.colors});
@@ -134,9 +142,7 @@ StatusOr<CompressedImage> RefineRegion(const cv::Mat& image, const CompressedIma
                                        ParallelExecutor& executor) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
-  if (points.width != image.cols || points.height != image.rows || points.points.size() < 4) {
-    return InvalidArgument("RefineRegion: the points are not a compression of this image");
-  }
+  PARSIMONY_RETURN_IF_ERROR(CheckCompressionOf(image, points, "RefineRegion"));
   CompressionOptions o = options.model;
   o.max_points = static_cast<int>(points.points.size()) - 4;
   auto problem = std::make_shared<CompressionProblem>(image, o);

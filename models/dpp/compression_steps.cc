@@ -324,10 +324,7 @@ StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedI
                                          int target, const CompressionOptions& options) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
-  if (points.width != image.cols || points.height != image.rows || points.points.size() < 4 ||
-      points.colors.size() != points.points.size()) {
-    return InvalidArgument("ResizePointSet: the points are not a compression of this image");
-  }
+  PARSIMONY_RETURN_IF_ERROR(CheckCompressionOf(image, points, "ResizePointSet"));
   CompressionOptions o = options;
   o.max_points = std::max(0, target);
   auto problem = std::make_shared<CompressionProblem>(image, o);
