@@ -15,6 +15,7 @@ add_library(parsimony_models STATIC
   dpp/image_stats.cc
   dpp/lines.cc
   dpp/process.cc
+  dpp/point_set.cc
   dpp/process_kernels.cc
   sketch/finalize.cc
   sketch/fit.cc

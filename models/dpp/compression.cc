@@ -14,6 +14,7 @@
 
 #include "engine/rng.h"
 #include "models/dpp/process.h"
+#include "models/dpp/point_set.h"
 #include "models/dpp/triangle_moments.h"
 
 namespace parsimony::models::dpp {
@@ -106,9 +107,7 @@ CompressionModel::CompressionModel(std::shared_ptr<const CompressionProblem> pro
   Rebuild(s);
   // Corner colors at their optimum (a few sweeps: they depend on each other).
   for (int sweep = 0; sweep < 4; ++sweep) {
-    for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
-      v->info().color = OptimalColor(v);
-    }
+    for (VertexHandle v : set_.corners()) v->info().color = OptimalColor(v);
     Rebuild(Save());
   }
 }
@@ -127,7 +126,7 @@ CompressionModel& CompressionModel::operator=(const CompressionModel& other) {
 
 
 double CompressionModel::FaceError(FaceHandle f) const {
-  if (dt_.is_infinite(f)) return 0;
+  if (dt().is_infinite(f)) return 0;
   return TriangleError(problem_->stats, problem_->channels,
                        {f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point()},
                        {&f->vertex(0)->info().color, &f->vertex(1)->info().color,
@@ -165,10 +164,10 @@ double CompressionModel::PatchError(const std::vector<VertexHandle>& patch) {
   // the same before and after and cancel; their caches stay valid.
   std::set<FaceHandle> faces;
   for (VertexHandle u : patch) {
-    if (dt_.is_infinite(u)) continue;
-    auto f = dt_.incident_faces(u), done = f;
+    if (dt().is_infinite(u)) continue;
+    auto f = dt().incident_faces(u), done = f;
     do {
-      if (!dt_.is_infinite(f)) faces.insert(f);
+      if (!dt().is_infinite(f)) faces.insert(f);
     } while (++f != done);
   }
   double sum = 0;
@@ -177,12 +176,8 @@ double CompressionModel::PatchError(const std::vector<VertexHandle>& patch) {
 }
 
 bool CompressionModel::ConflictPatch(const Point& at, std::vector<VertexHandle>* patch) const {
-  Delaunay::Locate_type lt;
-  int li;
-  dt_.locate(at, lt, li);
-  if (lt == Delaunay::VERTEX) return false;
   std::vector<FaceHandle> conflicts;
-  dt_.get_conflicts(at, std::back_inserter(conflicts));
+  if (!set_.ConflictZone(at, &conflicts)) return false;
   patch->clear();
   for (FaceHandle f : conflicts) {
     for (int k = 0; k < 3; ++k) patch->push_back(f->vertex(k));
@@ -190,27 +185,12 @@ bool CompressionModel::ConflictPatch(const Point& at, std::vector<VertexHandle>*
   return true;
 }
 
-std::vector<VertexHandle> CompressionModel::Ring(VertexHandle v) const {
-  std::vector<VertexHandle> ring;
-  auto c = dt_.incident_vertices(v), done = c;
-  do {
-    if (!dt_.is_infinite(c)) ring.push_back(c);
-  } while (++c != done);
-  return ring;
-}
-
-std::vector<VertexHandle> CompressionModel::Star(VertexHandle v) const {
-  std::vector<VertexHandle> star = Ring(v);
-  star.push_back(v);
-  return star;
-}
-
 std::array<double, 3> CompressionModel::OptimalColor(VertexHandle v) const {
   double a = 0;
   std::array<double, 3> b{};
-  auto f = dt_.incident_faces(v), done = f;
+  auto f = dt().incident_faces(v), done = f;
   do {
-    if (dt_.is_infinite(f)) continue;
+    if (dt().is_infinite(f)) continue;
     const int kv = f->index(v);
     const Point& p0 = f->vertex(0)->point();
     const Point& p1 = f->vertex(1)->point();
@@ -260,39 +240,28 @@ std::array<double, 3> CompressionModel::DrawColor(const std::array<double, 3>& m
 }
 
 VertexHandle CompressionModel::Insert(const Point& p, const std::array<double, 3>& color) {
-  VertexHandle v = dt_.insert(p);
+  VertexHandle v = set_.Insert(p);
   v->info().color = color;
   Touch(v);
-  v->info().index = static_cast<int>(points_.size());
-  points_.push_back(v);
   return v;
 }
 
-void CompressionModel::Remove(VertexHandle v) {
-  const int i = v->info().index;
-  CHECK_GE(i, 0);
-  points_[i] = points_.back();
-  points_[i]->info().index = i;
-  points_.pop_back();
-  dt_.remove(v);
-}
-
 void CompressionModel::Rebuild(const Snapshot& s) {
-  dt_.clear();
-  points_.clear();
+  set_.Reset(problem_->width, problem_->height);
   for (size_t i = 0; i < s.points.size(); ++i) {
     const Point p(s.points[i][0], s.points[i][1]);
     if (i < 4) {
-      VertexHandle v = dt_.insert(p);
+      // The corners in whatever order the snapshot holds them.
+      VertexHandle v = set_.corners()[(p.x() > 0 ? 1 : 0) + (p.y() > 0 ? 2 : 0)];
+      CHECK(v->point() == p) << "the first four points must be the image's corners";
       v->info().color = s.colors[i];
       Touch(v);
-      v->info().index = -1;
     } else {
       Insert(p, s.colors[i]);
     }
   }
   fidelity_sum_ = 0;
-  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
+  for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) {
     fidelity_sum_ += CachedError(f);
   }
   energy_ = EnergyOf(fidelity_sum_, num_points());
@@ -300,14 +269,7 @@ void CompressionModel::Rebuild(const Snapshot& s) {
 
 CompressionModel::Snapshot CompressionModel::Save() const {
   Snapshot s;
-  // Corners first (index -1), then the points in list order.
-  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
-    if (v->info().index < 0) {
-      s.points.push_back({v->point().x(), v->point().y()});
-      s.colors.push_back(v->info().color);
-    }
-  }
-  for (const VertexHandle& v : points_) {
+  for (const VertexHandle& v : set_.AllVertices()) {
     s.points.push_back({v->point().x(), v->point().y()});
     s.colors.push_back(v->info().color);
   }
@@ -328,7 +290,7 @@ CompressedImage CompressionModel::Result() const {
 
 double CompressionModel::RecomputeEnergy() const {
   double sum = 0;
-  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) sum += FaceError(f);
+  for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) sum += FaceError(f);
   return EnergyOf(sum, num_points());
 }
 
@@ -350,18 +312,12 @@ Proposal CompressionModel::Propose(Rng& rng) {
 Proposal CompressionModel::ProposeBirth(Rng& rng) {
   Proposal p;
   p.move = kBirth;
-  const int cap = problem_->options.max_points;
-  if (cap >= 0 && num_points() >= cap) {
+  int pixel;
+  Point at;
+  if (!set_.DrawBirth(rng, problem_->births, problem_->options.max_points, &pixel, &at)) {
     p.feasible = false;
     return p;
   }
-  const int pixel = problem_->births.Sample(rng);
-  const int w = problem_->width;
-  // Two statements: the order of argument evaluation is unspecified, and
-  // the stream must not depend on the compiler.
-  const double ux = rng.Uniform();
-  const double uy = rng.Uniform();
-  const Point at(pixel % w + ux, pixel / w + uy);
   if (!problem_->IsFree(at.x(), at.y())) {
     p.feasible = false;
     return p;
@@ -399,7 +355,7 @@ Proposal CompressionModel::ProposeDeath(Rng& rng) {
     p.feasible = false;
     return p;
   }
-  VertexHandle v = points_[rng.UniformInt(uint64_t(n))];
+  VertexHandle v = set_.DrawPoint(rng);
   const Point at = v->point();
   if (!problem_->IsFree(at.x(), at.y())) {
     p.feasible = false;
@@ -410,18 +366,14 @@ Proposal CompressionModel::ProposeDeath(Rng& rng) {
   std::vector<VertexHandle> patch = Star(v);
   const double before = PatchError(patch);
   patch.pop_back();
-  Remove(v);
+  undo_.removed = Remove(v);
   const double after = PatchError(patch);
   fidelity_sum_ += after - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
   p.delta_energy = energy_ - undo_.energy;
-  const int w = problem_->width;
-  const int px = std::clamp(static_cast<int>(at.x()), 0, w - 1);
-  const int py = std::clamp(static_cast<int>(at.y()), 0, problem_->height - 1);
-  p.log_proposal_ratio = std::log(problem_->pixel_probability[py * w + px]) +
+  p.log_proposal_ratio = std::log(problem_->pixel_probability[set_.PixelOf(at)]) +
                          ColorLogDensity(color, mean) + std::log(double(n));
   undo_.move = kDeath;
-  undo_.position = at;
   undo_.color = color;
   return p;
 }
@@ -429,63 +381,33 @@ Proposal CompressionModel::ProposeDeath(Rng& rng) {
 Proposal CompressionModel::ProposeRelocation(Rng& rng) {
   Proposal p;
   p.move = kRelocate;
-  const int n = num_points();
-  if (n == 0) {
+  VertexHandle v;
+  Point to;
+  if (!set_.DrawRelocation(rng, problem_->options.relocation_radius_px, &v, &to)) {
     p.feasible = false;
     return p;
   }
-  VertexHandle v = points_[rng.UniformInt(uint64_t(n))];
   const Point from = v->point();
-  // Uniform in a disc: symmetric.
-  const double r = problem_->options.relocation_radius_px * std::sqrt(rng.Uniform());
-  const double t = rng.Uniform(0, 2 * M_PI);
-  const Point to(from.x() + r * std::cos(t), from.y() + r * std::sin(t));
-  if (to.x() <= 0 || to.y() <= 0 || to.x() >= problem_->width || to.y() >= problem_->height ||
-      !problem_->IsFree(from.x(), from.y()) || !problem_->IsFree(to.x(), to.y())) {
+  if (!problem_->IsFree(from.x(), from.y()) || !problem_->IsFree(to.x(), to.y())) {
     p.feasible = false;
     return p;
   }
-  std::set<VertexHandle> ring;
-  auto c = dt_.incident_vertices(v), done = c;
-  do {
-    ring.insert(c);
-  } while (++c != done);
-  // The safety domain, loosely: the move is kept if the vertex keeps the
-  // same neighbours. An edge between two of them may still flip; that is
-  // harmless here (a point's move is symmetric whatever the triangulation
-  // does, and the patch's faces, summed before and after, include both
-  // faces of such an edge), unlike in DelaunayProcess, whose edge marks
-  // would need drawing for the new edge.
+  // The safety domain, loosely: the same neighbours. An edge between two of
+  // them may still flip; that is harmless here (a point's move is symmetric
+  // whatever the triangulation does, and the patch's faces, summed before
+  // and after, include both faces of such an edge), unlike in
+  // DelaunayProcess, whose edge marks would need drawing for the new edge.
   std::vector<VertexHandle> patch = Star(v);
   const double before = PatchError(patch);
-  Delaunay::Locate_type lt;
-  int li;
-  dt_.locate(to, lt, li);
-  if (lt == Delaunay::VERTEX) {
-    p.feasible = false;
-    return p;
-  }
-  VertexHandle moved = dt_.move_if_no_collision(v, to);
-  CHECK(moved == v);
-  Touch(v);
-  std::set<VertexHandle> after;
-  auto c2 = dt_.incident_vertices(v), done2 = c2;
-  do {
-    after.insert(c2);
-  } while (++c2 != done2);
-  if (after != ring) {
-    dt_.move_if_no_collision(v, from);
-    Touch(v);
-    // The same triangulation again, but flips may have recreated faces
-    // around every vertex v touched on the way: recompute those.
-    std::vector<VertexHandle> touched(after.begin(), after.end());
-    touched.insert(touched.end(), patch.begin(), patch.end());
-    PatchError(touched);
+  if (!set_.Relocate(v, to, PointSet::SafetyDomain::kSameNeighbours)) {
+    // The same triangulation again; faces that flips recreated on the way
+    // hold other records, which their signatures tell apart.
     fidelity_sum_ = undo_.fidelity;
     energy_ = undo_.energy;
     p.feasible = false;
     return p;
   }
+  Touch(v);
   const double added = PatchError(patch);
   fidelity_sum_ += added - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
@@ -502,18 +424,7 @@ Proposal CompressionModel::ProposeColor(Rng& rng) {
   // Any vertex, corners included: their colors matter too.
   const int n = num_points();
   const int pick = static_cast<int>(rng.UniformInt(uint64_t(n + 4)));
-  VertexHandle v;
-  if (pick < n) {
-    v = points_[pick];
-  } else {
-    int corner = pick - n;
-    for (auto it = dt_.finite_vertices_begin(); it != dt_.finite_vertices_end(); ++it) {
-      if (it->info().index < 0 && corner-- == 0) {
-        v = it;
-        break;
-      }
-    }
-  }
+  VertexHandle v = set_.VertexAt(pick);
   if (problem_->has_fixed && (pick >= n || !problem_->IsFree(v->point().x(), v->point().y()))) {
     p.feasible = false;
     return p;
@@ -541,18 +452,19 @@ void CompressionModel::Reject() {
   switch (undo_.move) {
     case kBirth: {
       std::vector<VertexHandle> patch = Ring(undo_.vertex);
-      Remove(undo_.vertex);
+      set_.UndoInsert(undo_.vertex);
       PatchError(patch);
       break;
     }
     case kDeath: {
-      VertexHandle v = Insert(undo_.position, undo_.color);
-      std::vector<VertexHandle> patch = Star(v);
-      PatchError(patch);
+      VertexHandle v = set_.PutBack(undo_.removed);
+      v->info().color = undo_.color;
+      Touch(v);
+      PatchError(Star(v));
       break;
     }
     case kRelocate:
-      dt_.move_if_no_collision(undo_.vertex, undo_.position);
+      set_.MoveBack(undo_.vertex, undo_.position);
       Touch(undo_.vertex);
       PatchError(Star(undo_.vertex));
       break;

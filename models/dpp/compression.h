@@ -28,6 +28,7 @@
 #include "engine/tempering.h"
 #include "models/dpp/cgal_types.h"
 #include "models/dpp/image_stats.h"
+#include "models/dpp/point_set.h"
 
 namespace parsimony::models::dpp {
 
@@ -104,7 +105,7 @@ class CompressionModel {
   Snapshot Save() const;
   void Restore(const Snapshot& snapshot);
 
-  int num_points() const { return static_cast<int>(points_.size()); }
+  int num_points() const { return set_.num_points(); }
   double RecomputeEnergy() const;
   // The points and colours as a result (Save, with the image's size).
   CompressedImage Result() const;
@@ -144,7 +145,8 @@ class CompressionModel {
   struct Undo {
     Move move = kBirth;
     VertexHandle vertex;
-    Point position;
+    Point position;             // a relocation's start
+    PointSet::Removed removed;  // a death's point
     std::array<double, 3> color{};
     double energy = 0;
     double fidelity = 0;
@@ -165,15 +167,17 @@ class CompressionModel {
   // The vertices of the faces a point inserted at `at` would replace (the
   // conflict zone); false when a vertex is already there.
   bool ConflictPatch(const Point& at, std::vector<VertexHandle>* patch) const;
-  std::vector<VertexHandle> Ring(VertexHandle v) const;  // finite neighbours
-  std::vector<VertexHandle> Star(VertexHandle v) const;  // Ring(v) and v
+  std::vector<VertexHandle> Ring(VertexHandle v) const { return set_.Ring(v); }
+  std::vector<VertexHandle> Star(VertexHandle v) const { return set_.Star(v); }
+  const Delaunay& dt() const { return set_.triangulation(); }
   // Closed-form optimal color of v given its neighbours' colors.
   std::array<double, 3> OptimalColor(VertexHandle v) const;
   double ColorLogDensity(const std::array<double, 3>& c,
                          const std::array<double, 3>& mean) const;
   std::array<double, 3> DrawColor(const std::array<double, 3>& mean, Rng& rng) const;
+  // PointSet's, with the colour and the face cache's stamp.
   VertexHandle Insert(const Point& p, const std::array<double, 3>& color);
-  void Remove(VertexHandle v);
+  PointSet::Removed Remove(VertexHandle v) { return set_.Remove(v); }
   void Rebuild(const Snapshot& s);
 
   Proposal ProposeBirth(Rng& rng);
@@ -183,11 +187,10 @@ class CompressionModel {
   // Inserts a point at `at` at its optimal colour if that lowers the error.
   bool TryInsert(const Point& at);
   // Every finite vertex, corners first, in a fixed order.
-  std::vector<VertexHandle> AllVertices() const;
+  std::vector<VertexHandle> AllVertices() const { return set_.AllVertices(); }
 
   std::shared_ptr<const CompressionProblem> problem_;
-  Delaunay dt_;
-  std::vector<VertexHandle> points_;  // movable vertices
+  PointSet set_;
   double fidelity_sum_ = 0;           // Σ_f FaceError(f)
   uint64_t next_stamp_ = 0;
   double energy_ = 0;

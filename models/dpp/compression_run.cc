@@ -95,6 +95,18 @@ Status CheckCompressionOf(const cv::Mat& image, const CompressedImage& points,
     return InvalidArgument(std::string(caller) +
                            ": the points are not a compression of this image");
   }
+  // The four corners first, in any order (the model holds them fixed).
+  bool seen[4] = {false, false, false, false};
+  for (int i = 0; i < 4; ++i) {
+    const double x = points.points[i][0], y = points.points[i][1];
+    const bool corner = (x == 0 || x == points.width) && (y == 0 || y == points.height);
+    const int k = (x > 0 ? 1 : 0) + (y > 0 ? 2 : 0);
+    if (!corner || seen[k]) {
+      return InvalidArgument(std::string(caller) +
+                             ": the first four points must be the image's corners");
+    }
+    seen[k] = true;
+  }
   return Status::Ok();
 }
 

@@ -26,15 +26,6 @@ using internal::PointInPolygon;
 using internal::TriangleError;
 
 
-std::vector<VertexHandle> CompressionModel::AllVertices() const {
-  std::vector<VertexHandle> all;
-  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
-    if (v->info().index < 0) all.push_back(v);
-  }
-  all.insert(all.end(), points_.begin(), points_.end());
-  return all;
-}
-
 void CompressionModel::RefitColors() {
   const std::vector<VertexHandle> all = AllVertices();
   const int n = static_cast<int>(all.size());
@@ -43,7 +34,7 @@ void CompressionModel::RefitColors() {
   for (int i = 0; i < n; ++i) id[&*all[i]] = i;
   std::vector<Eigen::Triplet<double>> triplets;
   Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, channels);
-  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
+  for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) {
     const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
                 &p2 = f->vertex(2)->point();
     const Affine bary = Barycentric(p0, p1, p2);
@@ -128,7 +119,7 @@ bool CompressionModel::TryInsert(const Point& at) {
     return true;
   }
   const std::vector<VertexHandle> ring = Ring(v);
-  Remove(v);
+  set_.UndoInsert(v);
   PatchError(ring);
   return false;
 }
@@ -141,7 +132,7 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   const cv::Mat& unit = problem_->unit;
   // The squared error of every pixel centre, from the triangle holding it.
   std::vector<float> error(static_cast<size_t>(w) * h, 0.0f);
-  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) {
+  for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) {
     internal::ForEachPixelCentre(
         f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point(), w, h,
         [&](int x, int y, const double* l) {
@@ -177,7 +168,7 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   const int gw = static_cast<int>(std::ceil(w / spacing)) + 1;
   const int gh = static_cast<int>(std::ceil(h / spacing)) + 1;
   std::vector<std::vector<int>> grid(static_cast<size_t>(gw) * gh);
-  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
+  for (auto v = dt().finite_vertices_begin(); v != dt().finite_vertices_end(); ++v) {
     const int x = std::clamp(static_cast<int>(v->point().x()), 0, w - 1);
     const int y = std::clamp(static_cast<int>(v->point().y()), 0, h - 1);
     grid[static_cast<size_t>(y / spacing) * gw + static_cast<int>(x / spacing)].push_back(y * w + x);
@@ -218,7 +209,7 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
     } else {
       Delaunay::Locate_type lt;
       int li;
-      dt_.locate(at, lt, li);
+      dt().locate(at, lt, li);
       if (lt == Delaunay::VERTEX) continue;
       std::array<double, 3> color{};
       const float* px = unit.ptr<float>(y) + x * channels;
@@ -258,13 +249,13 @@ void CompressionModel::RemoveCheapest(int count) {
     // the hole re-triangulated, which is the Delaunay triangulation of the
     // ring (the faces inside the star), colours unchanged. Nothing moves.
     std::vector<std::pair<double, int>> costs;
-    costs.reserve(points_.size());
+    costs.reserve(set_.points().size());
     for (int i = 0; i < num_points(); ++i) {
-      const VertexHandle v = points_[i];
+      const VertexHandle v = set_.points()[i];
       double before = 0;
-      auto f = dt_.incident_faces(v), done = f;
+      auto f = dt().incident_faces(v), done = f;
       do {
-        if (!dt_.is_infinite(f)) before += f->info().energy;
+        if (!dt().is_infinite(f)) before += f->info().energy;
       } while (++f != done);
       const std::vector<VertexHandle> ring = Ring(v);
       Delaunay hole;
@@ -290,7 +281,7 @@ void CompressionModel::RemoveCheapest(int count) {
     const int round = std::max(1, std::min(count, (num_points() + 3) / 4));
     for (const auto& [cost, i] : costs) {
       if (static_cast<int>(remove.size()) >= round) break;
-      const VertexHandle v = points_[i];
+      const VertexHandle v = set_.points()[i];
       if (blocked.count(&*v)) continue;
       remove.push_back(v);
       blocked.insert(&*v);

@@ -79,19 +79,12 @@ DelaunayProcess& DelaunayProcess::operator=(const DelaunayProcess& other) {
   return *this;
 }
 
-DelaunayProcess::FaceKey DelaunayProcess::KeyOf(FaceHandle f) const {
-  FaceKey k{{f->vertex(0)->info().id, f->vertex(1)->info().id,
-             f->vertex(2)->info().id}};
-  std::sort(k.ids.begin(), k.ids.end());
-  return k;
-}
-
 int DelaunayProcess::EdgeMark(VertexHandle u, VertexHandle v) const {
   return edge_marks_.count(EdgeKey(u->info().id, v->info().id)) ? 1 : 0;
 }
 
 int DelaunayProcess::FaceMark(FaceHandle f) const {
-  if (dt_.is_infinite(f)) return 0;
+  if (dt().is_infinite(f)) return 0;
   return face_marks_.count(KeyOf(f)) ? 1 : 0;
 }
 
@@ -128,9 +121,9 @@ EdgeView DelaunayProcess::ViewOf(FaceHandle f, int i) const {
   e.a = ToVec(u->point());
   e.b = ToVec(v->point());
   e.mark = EdgeMark(u, v);
-  e.left_face_mark = dt_.is_infinite(f) ? -1 : FaceMark(f);
+  e.left_face_mark = dt().is_infinite(f) ? -1 : FaceMark(f);
   FaceHandle g = f->neighbor(i);
-  e.right_face_mark = dt_.is_infinite(g) ? -1 : FaceMark(g);
+  e.right_face_mark = dt().is_infinite(g) ? -1 : FaceMark(g);
   return e;
 }
 
@@ -142,9 +135,9 @@ VertexView DelaunayProcess::ViewOf(VertexHandle v) const {
   // left it): a term summed over them rounds the same way every time.
   std::vector<std::pair<uint32_t, VertexHandle>> ring;
   ring.reserve(12);  // a Delaunay vertex has 6 neighbours on average
-  auto c = dt_.incident_vertices(v), done = c;
+  auto c = dt().incident_vertices(v), done = c;
   do {
-    if (!dt_.is_infinite(c)) ring.push_back({c->info().id, c});
+    if (!dt().is_infinite(c)) ring.push_back({c->info().id, c});
   } while (++c != done);
   std::sort(ring.begin(), ring.end(),
             [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -166,21 +159,12 @@ FaceView DelaunayProcess::ViewOf(FaceHandle f) const {
   return view;
 }
 
-std::vector<FaceHandle> DelaunayProcess::IncidentFaces(VertexHandle v) const {
-  std::vector<FaceHandle> faces;
-  auto f = dt_.incident_faces(v), done = f;
-  do {
-    if (!dt_.is_infinite(f)) faces.push_back(f);
-  } while (++f != done);
-  return faces;
-}
-
 DelaunayProcess::Patch DelaunayProcess::PatchOf(const std::vector<FaceHandle>& faces,
                                                 const std::vector<VertexHandle>& vertices) const {
   const LocalEnergy& u = *problem_->energy;
   Patch p;
   for (FaceHandle f : faces) {
-    if (dt_.is_infinite(f)) continue;
+    if (dt().is_infinite(f)) continue;
     p.faces.push_back({KeyOf(f), f});
     for (int i = 0; i < 3; ++i) {
       const uint64_t k =
@@ -204,7 +188,7 @@ DelaunayProcess::Patch DelaunayProcess::PatchOf(const std::vector<FaceHandle>& f
   // In id order: the sum's rounding must not depend on memory addresses.
   std::vector<std::pair<uint32_t, VertexHandle>> vs;
   for (VertexHandle v : vertices) {
-    if (!dt_.is_infinite(v)) vs.push_back({v->info().id, v});
+    if (!dt().is_infinite(v)) vs.push_back({v->info().id, v});
   }
   std::sort(vs.begin(), vs.end(),
             [](const auto& x, const auto& y) { return x.first < y.first; });
@@ -246,11 +230,11 @@ std::vector<std::pair<FaceHandle, int>> DelaunayProcess::InteriorEdges(
   return out;
 }
 
-std::vector<DelaunayProcess::FaceKey> DelaunayProcess::FaceKeysAround(
+std::vector<FaceKey> DelaunayProcess::FaceKeysAround(
     const std::vector<VertexHandle>& vertices) const {
   std::vector<FaceKey> keys;
   for (VertexHandle u : vertices) {
-    for (FaceHandle f : IncidentFaces(u)) keys.push_back(KeyOf(f));
+    for (FaceHandle f : set_.IncidentFaces(u)) keys.push_back(KeyOf(f));
   }
   std::sort(keys.begin(), keys.end());
   keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
@@ -265,7 +249,7 @@ std::vector<FaceHandle> DelaunayProcess::HoleFaces(const std::vector<VertexHandl
   // held the removed vertex. Exact, with no geometric test.
   std::vector<std::pair<FaceKey, FaceHandle>> hole;
   for (VertexHandle u : ring) {
-    for (FaceHandle f : IncidentFaces(u)) {
+    for (FaceHandle f : set_.IncidentFaces(u)) {
       const FaceKey k = KeyOf(f);
       if (!std::binary_search(before.begin(), before.end(), k)) hole.push_back({k, f});
     }
@@ -356,61 +340,22 @@ double DelaunayProcess::DrawMarks(const std::vector<std::pair<FaceHandle, int>>&
   return log_q;
 }
 
-VertexHandle DelaunayProcess::Insert(const Vec2& p, uint32_t id) {
-  VertexHandle v = dt_.insert(Point(p.x(), p.y()));
-  v->info().id = id;
-  v->info().index = static_cast<int>(points_.size());
-  points_.push_back(v);
-  return v;
-}
-
-void DelaunayProcess::Remove(VertexHandle v) {
-  const int i = v->info().index;
-  CHECK_GE(i, 0);
-  points_[i] = points_.back();
-  points_[i]->info().index = i;
-  points_.pop_back();
-  dt_.remove(v);
-}
-
-std::vector<VertexHandle> DelaunayProcess::Ring(VertexHandle v) const {
-  std::vector<VertexHandle> ring;
-  auto c = dt_.incident_vertices(v), done = c;
-  do {
-    if (!dt_.is_infinite(c)) ring.push_back(c);
-  } while (++c != done);
-  return ring;
-}
-
-std::vector<VertexHandle> DelaunayProcess::Star(VertexHandle v) const {
-  std::vector<VertexHandle> star = Ring(v);
-  star.push_back(v);
-  return star;
-}
-
 void DelaunayProcess::Rebuild(const Snapshot& s) {
-  dt_.clear();
-  points_.clear();
-  const double w = problem_->width, h = problem_->height;
-  const Vec2 corners[4] = {{0, 0}, {w, 0}, {0, h}, {w, h}};
-  for (uint32_t i = 0; i < 4; ++i) {
-    VertexHandle v = dt_.insert(Point(corners[i].x(), corners[i].y()));
-    v->info().id = i;
-    v->info().index = -1;
-    corners_[i] = v;
+  set_.Reset(problem_->width, problem_->height);
+  for (size_t i = 0; i < s.points.size(); ++i) {
+    set_.Insert(Point(s.points[i].x(), s.points[i].y()), s.ids[i]);
   }
-  for (size_t i = 0; i < s.points.size(); ++i) Insert(s.points[i], s.ids[i]);
+  set_.set_next_id(s.next_id);
   edge_marks_ = std::unordered_set<uint64_t>(s.edges.begin(), s.edges.end());
   face_marks_.clear();
   for (const auto& ids : s.faces) face_marks_.insert(FaceKey{ids});
-  next_id_ = s.next_id;
   energy_ = RecomputeEnergy();
   undo_ = Undo();
 }
 
 DelaunayProcess::Snapshot DelaunayProcess::Save() const {
   Snapshot s;
-  for (VertexHandle v : points_) {
+  for (VertexHandle v : set_.points()) {
     s.points.push_back(ToVec(v->point()));
     s.ids.push_back(v->info().id);
   }
@@ -418,28 +363,25 @@ DelaunayProcess::Snapshot DelaunayProcess::Save() const {
   std::sort(s.edges.begin(), s.edges.end());
   for (const FaceKey& k : face_marks_) s.faces.push_back(k.ids);
   std::sort(s.faces.begin(), s.faces.end());
-  s.next_id = next_id_;
+  s.next_id = set_.next_id();
   return s;
 }
 
 double DelaunayProcess::RecomputeEnergy() const {
   const LocalEnergy& u = *problem_->energy;
   double e = 0;
-  for (auto f = dt_.finite_faces_begin(); f != dt_.finite_faces_end(); ++f) e += u.Face(ViewOf(f));
-  for (auto it = dt_.finite_edges_begin(); it != dt_.finite_edges_end(); ++it) {
+  for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) e += u.Face(ViewOf(f));
+  for (auto it = dt().finite_edges_begin(); it != dt().finite_edges_end(); ++it) {
     e += u.Edge(ViewOf(it->first, it->second));
   }
-  for (auto v = dt_.finite_vertices_begin(); v != dt_.finite_vertices_end(); ++v) {
+  for (auto v = dt().finite_vertices_begin(); v != dt().finite_vertices_end(); ++v) {
     e += u.Vertex(ViewOf(v));
   }
   return e;
 }
 
 double DelaunayProcess::BirthLogDensity(const Vec2& p) const {
-  const int w = problem_->width;
-  const int px = std::clamp(static_cast<int>(p.x()), 0, w - 1);
-  const int py = std::clamp(static_cast<int>(p.y()), 0, problem_->height - 1);
-  return std::log(problem_->birth_density[static_cast<size_t>(py) * w + px]);
+  return std::log(problem_->birth_density[set_.PixelOf(Point(p.x(), p.y()))]);
 }
 
 double DelaunayProcess::BirthLogRatio(int points_after, const Vec2& at) const {

@@ -1,10 +1,13 @@
 // The Delaunay point process with marks on edges and faces (thesis 6.2),
 // shared by the line-network, contouring and curve-network models. The
-// compression model (compression.h) keeps its own state because its marks
-// are real-valued vertex colours with closed-form proposals.
+// compression model (compression.h) stands on the same PointSet (point_set.h:
+// births, deaths and relocations on the triangulation) but not on this
+// class: its marks are real-valued vertex colours with closed-form
+// proposals and a per-face pixel cache, which the per-simplex LocalEnergy
+// calls below would evaluate from scratch at every move.
 //
-// State: a Delaunay triangulation of points inside the image plus its four
-// corners; every vertex carries a stable id, and binary marks live in hash
+// State: a PointSet (the triangulation of points inside the image plus its
+// four corners; every vertex carries a stable id), and binary marks live in hash
 // maps keyed by vertex ids (an edge by its two ids, a face by its three), so
 // CGAL's reuse of face objects during flips never corrupts a mark, and a
 // mark survives exactly as long as its simplex does.
@@ -45,6 +48,7 @@
 #include "engine/status.h"
 #include "engine/tempering.h"
 #include "models/dpp/cgal_types.h"
+#include "models/dpp/point_set.h"
 
 namespace parsimony::models::dpp {
 
@@ -134,7 +138,7 @@ class DelaunayProcess {
   Snapshot Save() const;
   void Restore(const Snapshot& snapshot) { Rebuild(snapshot); }
 
-  int num_points() const { return static_cast<int>(points_.size()); }
+  int num_points() const { return set_.num_points(); }
   double RecomputeEnergy() const;
 
   // Kernels by name, for tests (Propose draws one of them).
@@ -144,7 +148,7 @@ class DelaunayProcess {
   Proposal ProposeMarkAlteration(Rng& rng);
 
   // Read access for the models' outputs.
-  const Delaunay& triangulation() const { return dt_; }
+  const Delaunay& triangulation() const { return set_.triangulation(); }
   int EdgeMark(VertexHandle u, VertexHandle v) const;
   int FaceMark(FaceHandle f) const;  // 0 for infinite faces
   void SetEdgeMark(VertexHandle u, VertexHandle v, int mark);  // outside a move
@@ -157,19 +161,6 @@ class DelaunayProcess {
 
  private:
   enum Move { kNone = -1, kBirth = 0, kDeath = 1, kRelocate = 2, kAlterEdge = 3, kAlterFace = 4 };
-  struct FaceKey {
-    std::array<uint32_t, 3> ids;
-    bool operator==(const FaceKey& o) const { return ids == o.ids; }
-    bool operator<(const FaceKey& o) const { return ids < o.ids; }
-  };
-  struct FaceKeyHash {
-    size_t operator()(const FaceKey& k) const {
-      uint64_t h = k.ids[0] * 0x9E3779B97F4A7C15ULL;
-      h ^= (h >> 29) + k.ids[1] * 0xBF58476D1CE4E5B9ULL;
-      h ^= (h >> 31) + k.ids[2] * 0x94D049BB133111EBULL;
-      return static_cast<size_t>(h ^ (h >> 32));
-    }
-  };
   // The terms a move can change: some faces, their edges (or one edge), and
   // some vertices; with their keys, to tell created from destroyed simplices.
   struct Patch {
@@ -180,9 +171,8 @@ class DelaunayProcess {
   struct Undo {
     Move move = kNone;
     VertexHandle vertex;
-    Vec2 position = Vec2::Zero();
-    uint32_t id = 0;
-    int list_index = -1;
+    Point from;                 // a relocation's start
+    PointSet::Removed removed;  // a death's point
     uint64_t edge = 0;
     FaceKey face{};
     // Marks the move erased (to put back) and created (to erase).
@@ -191,7 +181,8 @@ class DelaunayProcess {
     double energy = 0;
   };
 
-  FaceKey KeyOf(FaceHandle f) const;
+  FaceKey KeyOf(FaceHandle f) const { return set_.KeyOf(f); }
+  const Delaunay& dt() const { return set_.triangulation(); }
   EdgeView ViewOf(FaceHandle f, int i) const;  // the edge of f opposite vertex i
   VertexView ViewOf(VertexHandle v) const;
   FaceView ViewOf(FaceHandle f) const;
@@ -200,7 +191,6 @@ class DelaunayProcess {
                 const std::vector<VertexHandle>& vertices) const;
   // Terms of one edge and of its two ends.
   Patch EdgePatch(FaceHandle f, int i) const;
-  std::vector<FaceHandle> IncidentFaces(VertexHandle v) const;
   // Destroys the marks of simplices a move removes (recorded in undo_) and
   // returns log q of their marks under the mark proposal (what the reverse
   // move would draw); `edges` as (face, index) pairs. Call before the change.
@@ -218,11 +208,7 @@ class DelaunayProcess {
                                     const std::vector<FaceKey>& before) const;
   // Edges of `faces` shared by two of them, each once.
   std::vector<std::pair<FaceHandle, int>> InteriorEdges(const std::vector<FaceHandle>& faces) const;
-  VertexHandle Insert(const Vec2& p, uint32_t id);
-  void Remove(VertexHandle v);
   void Rebuild(const Snapshot& s);
-  std::vector<VertexHandle> Ring(VertexHandle v) const;
-  std::vector<VertexHandle> Star(VertexHandle v) const;
   double BirthLogDensity(const Vec2& p) const;  // log of density per px²
   // The Poisson and position part of a birth's Green ratio (eq. 6.5 with the
   // birth density b): log λ − log(points after the birth) − log |K| − log b(at).
@@ -230,13 +216,10 @@ class DelaunayProcess {
   double BirthLogRatio(int points_after, const Vec2& at) const;
 
   std::shared_ptr<const ProcessProblem> problem_;
-  Delaunay dt_;
-  std::vector<VertexHandle> points_;
-  std::array<VertexHandle, 4> corners_;
+  PointSet set_;
   // The simplices with mark 1 (the others have mark 0).
   std::unordered_set<uint64_t> edge_marks_;
   std::unordered_set<FaceKey, FaceKeyHash> face_marks_;
-  uint32_t next_id_ = 4;
   double energy_ = 0;
   Undo undo_;
 };

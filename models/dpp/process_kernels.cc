@@ -30,34 +30,21 @@ Proposal DelaunayProcess::ProposeBirth(Rng& rng) {
   undo_.energy = energy_;
   Proposal p;
   p.move = kBirth;
-  const int cap = problem_->options.max_points;
-  if (cap >= 0 && num_points() >= cap) {
+  int pixel;
+  Point q;
+  if (!set_.DrawBirth(rng, problem_->births, problem_->options.max_points, &pixel, &q)) {
     p.feasible = false;
     return p;
   }
-  const int pixel = problem_->births.Sample(rng);
-  const int w = problem_->width;
-  // Two statements: argument evaluation order is unspecified, and the
-  // stream must not depend on the compiler.
-  const double ux = rng.Uniform();
-  const double uy = rng.Uniform();
-  const Vec2 at(pixel % w + ux, pixel / w + uy);
+  const Vec2 at(q.x(), q.y());
   // Points stay strictly inside the image: the hull is then always the
   // corners' rectangle.
-  if (!(at.x() > 0 && at.y() > 0 && at.x() < w && at.y() < problem_->height)) {
-    p.feasible = false;
-    return p;
-  }
-  const Point q(at.x(), at.y());
-  Delaunay::Locate_type lt;
-  int li;
-  dt_.locate(q, lt, li);
-  if (lt == Delaunay::VERTEX) {
-    p.feasible = false;
-    return p;
-  }
   std::vector<FaceHandle> conflicts;
-  dt_.get_conflicts(q, std::back_inserter(conflicts));
+  if (!(at.x() > 0 && at.y() > 0 && at.x() < problem_->width && at.y() < problem_->height) ||
+      !set_.ConflictZone(q, &conflicts)) {
+    p.feasible = false;
+    return p;
+  }
   std::vector<VertexHandle> zone;
   for (FaceHandle f : conflicts) {
     for (int k = 0; k < 3; ++k) zone.push_back(f->vertex(k));
@@ -65,8 +52,8 @@ Proposal DelaunayProcess::ProposeBirth(Rng& rng) {
   const double before = PatchOf(conflicts, zone).energy;
   double log_ratio = EraseMarks(InteriorEdges(conflicts), conflicts);
   const int n = num_points();
-  VertexHandle v = Insert(at, next_id_++);
-  const std::vector<FaceHandle> star = IncidentFaces(v);
+  VertexHandle v = set_.Insert(q);
+  const std::vector<FaceHandle> star = set_.IncidentFaces(v);
   log_ratio -= DrawMarks(InteriorEdges(star), star, rng);
   zone.push_back(v);
   const double after = PatchOf(star, zone).energy;
@@ -88,25 +75,16 @@ Proposal DelaunayProcess::ProposeDeath(Rng& rng) {
     p.feasible = false;
     return p;
   }
-  const int index = static_cast<int>(rng.UniformInt(uint64_t(n)));
-  VertexHandle v = points_[index];
+  VertexHandle v = set_.DrawPoint(rng);
   const Vec2 at = ToVec(v->point());
-  const std::vector<FaceHandle> star = IncidentFaces(v);
-  std::vector<VertexHandle> ring = Ring(v);
+  const std::vector<FaceHandle> star = set_.IncidentFaces(v);
+  std::vector<VertexHandle> ring = set_.Ring(v);
   std::vector<VertexHandle> with_v = ring;
   with_v.push_back(v);
   const double before = PatchOf(star, with_v).energy;
   double log_ratio = EraseMarks(InteriorEdges(star), star);
-  undo_.id = v->info().id;
-  undo_.list_index = index;
-  undo_.position = at;
-  // Remove, keeping the list order recoverable (the reject puts v back at
-  // `index`, so that a refused death leaves the state exactly as it was).
-  points_[index] = points_.back();
-  points_[index]->info().index = index;
-  points_.pop_back();
   const std::vector<FaceKey> faces_before = FaceKeysAround(ring);
-  dt_.remove(v);
+  undo_.removed = set_.Remove(v);
   const std::vector<FaceHandle> hole = HoleFaces(ring, faces_before);
   log_ratio -= DrawMarks(InteriorEdges(hole), hole, rng);
   const double after = PatchOf(hole, ring).energy;
@@ -122,55 +100,27 @@ Proposal DelaunayProcess::ProposeRelocation(Rng& rng) {
   undo_.energy = energy_;
   Proposal p;
   p.move = kRelocate;
-  const int n = num_points();
-  if (n == 0) {
+  VertexHandle v;
+  Point to;
+  if (!set_.DrawRelocation(rng, problem_->options.relocation_radius_px, &v, &to)) {
     p.feasible = false;
     return p;
   }
-  VertexHandle v = points_[rng.UniformInt(uint64_t(n))];
   const Point from = v->point();
-  // Uniform in a disc: symmetric.
-  const double r = problem_->options.relocation_radius_px * std::sqrt(rng.Uniform());
-  const double t = rng.Uniform(0, 2 * M_PI);
-  const Point to(from.x() + r * std::cos(t), from.y() + r * std::sin(t));
-  if (!(to.x() > 0 && to.y() > 0 && to.x() < problem_->width && to.y() < problem_->height)) {
+  // The same neighbours are not enough: an edge between two of them can
+  // flip, and its mark would need drawing.
+  const std::vector<VertexHandle> star = set_.Star(v);
+  const double before = PatchOf(set_.IncidentFaces(v), star).energy;
+  if (!set_.Relocate(v, to, PointSet::SafetyDomain::kSameFaces)) {
     p.feasible = false;
     return p;
   }
-  // The safety domain: the move is kept only if the faces around v stay
-  // the same triangles (same vertex-id triples). The same neighbours are
-  // not enough: an edge between two of them can flip.
-  auto face_keys = [&]() {
-    std::vector<FaceKey> keys;
-    for (FaceHandle f : IncidentFaces(v)) keys.push_back(KeyOf(f));
-    std::sort(keys.begin(), keys.end());
-    return keys;
-  };
-  const std::vector<FaceKey> faces_before = face_keys();
-  std::vector<VertexHandle> star = Ring(v);
-  star.push_back(v);
-  const double before = PatchOf(IncidentFaces(v), star).energy;
-  Delaunay::Locate_type lt;
-  int li;
-  dt_.locate(to, lt, li);
-  if (lt == Delaunay::VERTEX) {
-    p.feasible = false;
-    return p;
-  }
-  CHECK(dt_.move_if_no_collision(v, to) == v);
-  if (face_keys() != faces_before) {
-    // Outside the safety domain: moving back restores the same (unique)
-    // triangulation, and the marks, keyed by ids, never moved.
-    dt_.move_if_no_collision(v, from);
-    p.feasible = false;
-    return p;
-  }
-  const double after = PatchOf(IncidentFaces(v), star).energy;
+  const double after = PatchOf(set_.IncidentFaces(v), star).energy;
   energy_ += after - before;
   p.delta_energy = after - before;
   undo_.move = kRelocate;
   undo_.vertex = v;
-  undo_.position = ToVec(from);
+  undo_.from = from;
   return p;
 }
 
@@ -183,16 +133,16 @@ Proposal DelaunayProcess::ProposeMarkAlteration(Rng& rng) {
   // q(e) = (1/N)(1/deg a + 1/deg b), unchanged by the flip, so symmetric.
   const int n = num_points();
   const int pick = static_cast<int>(rng.UniformInt(uint64_t(n + 4)));
-  VertexHandle v = pick < n ? points_[pick] : corners_[pick - n];
+  VertexHandle v = set_.VertexAt(pick);
   const bool edge = o.edge_marks && (!o.face_marks || rng.Uniform() < 0.5);
   // Candidates in id order: CGAL's circulators start wherever its internal
   // structure happens to, which must not steer the chain.
   if (edge) {
     p.move = kAlterEdge;
     std::vector<std::pair<uint32_t, Delaunay::Edge>> edges;
-    auto e = dt_.incident_edges(v), done = e;
+    auto e = dt().incident_edges(v), done = e;
     do {
-      if (dt_.is_infinite(e)) continue;
+      if (dt().is_infinite(e)) continue;
       const VertexHandle a = e->first->vertex(Delaunay::ccw(e->second));
       const VertexHandle b = e->first->vertex(Delaunay::cw(e->second));
       edges.push_back({(a == v ? b : a)->info().id, *e});
@@ -213,7 +163,7 @@ Proposal DelaunayProcess::ProposeMarkAlteration(Rng& rng) {
   }
   p.move = kAlterFace;
   std::vector<std::pair<FaceKey, FaceHandle>> faces;
-  for (FaceHandle g : IncidentFaces(v)) faces.push_back({KeyOf(g), g});
+  for (FaceHandle g : set_.IncidentFaces(v)) faces.push_back({KeyOf(g), g});
   std::sort(faces.begin(), faces.end(),
             [](const auto& x, const auto& y) { return x.first < y.first; });
   FaceHandle f = faces[rng.UniformInt(uint64_t(faces.size()))].second;
@@ -233,21 +183,13 @@ void DelaunayProcess::Reject() {
   for (const FaceKey& k : undo_.created_faces) face_marks_.erase(k);
   switch (undo_.move) {
     case kBirth:
-      Remove(undo_.vertex);
-      --next_id_;
+      set_.UndoInsert(undo_.vertex);
       break;
-    case kDeath: {
-      VertexHandle v = Insert(undo_.position, undo_.id);
-      // Back to its old place in the list (Insert appended it).
-      const int i = undo_.list_index;
-      std::swap(points_[i], points_.back());
-      points_[i]->info().index = i;
-      points_.back()->info().index = static_cast<int>(points_.size()) - 1;
-      (void)v;
+    case kDeath:
+      set_.PutBack(undo_.removed);
       break;
-    }
     case kRelocate:
-      dt_.move_if_no_collision(undo_.vertex, Point(undo_.position.x(), undo_.position.y()));
+      set_.MoveBack(undo_.vertex, undo_.from);
       break;
     case kAlterEdge:
       if (!edge_marks_.erase(undo_.edge)) edge_marks_.insert(undo_.edge);

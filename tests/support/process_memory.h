@@ -3,10 +3,16 @@
 #ifndef PARSIMONY_TESTS_SUPPORT_PROCESS_MEMORY_H_
 #define PARSIMONY_TESTS_SUPPORT_PROCESS_MEMORY_H_
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
+#include <cstdio>
 #include <fstream>
 #include <sstream>
 #include <string>
+
+#include "engine/chain.h"
+#include "engine/rng.h"
 
 namespace parsimony::testing {
 
@@ -26,6 +32,51 @@ inline int64_t ResidentBytes() {
     return -1;
   }
   return -1;
+}
+
+// What a chain at a fixed temperature did over a long run after a warm-up:
+// its point counts and acceptance, and the memory before and after.
+struct StationaryRun {
+  int points_before = 0, min_points = 0, max_points = 0, points_after = 0;
+  int64_t accepted = 0, proposals = 0;
+  int64_t rss_before = 0, rss_after = 0;
+  double warmup_s = 0, run_s = 0;
+
+  double growth_bytes() const { return static_cast<double>(rss_after - rss_before); }
+  void Print() const {
+    std::printf(
+        "points %d after warm-up, %d to %d during the run, %d at the end; %.1f %% accepted; "
+        "RSS %.2f -> %.2f MB (%+.3f MB); %.1f s warm-up, %.1f s run\n",
+        points_before, min_points, max_points, points_after, 100.0 * accepted / proposals,
+        rss_before / 1048576.0, rss_after / 1048576.0, growth_bytes() / 1048576.0, warmup_s,
+        run_s);
+  }
+};
+
+// `warmup` then `proposals` Metropolis-Hastings steps of `model` (the chain
+// contract of engine/chain.h, with num_points()) at `temperature`.
+template <typename Model>
+StationaryRun RunStationary(Model& model, double temperature, int64_t warmup, int64_t proposals,
+                            Rng& rng) {
+  using Clock = std::chrono::steady_clock;
+  StationaryRun r;
+  const auto t0 = Clock::now();
+  for (int64_t i = 0; i < warmup; ++i) Step(model, temperature, rng, nullptr);
+  r.points_before = r.min_points = r.max_points = model.num_points();
+  r.rss_before = ResidentBytes();
+  const auto t1 = Clock::now();
+  for (int64_t i = 0; i < proposals; ++i) {
+    r.accepted += Step(model, temperature, rng, nullptr);
+    r.min_points = std::min(r.min_points, model.num_points());
+    r.max_points = std::max(r.max_points, model.num_points());
+  }
+  r.rss_after = ResidentBytes();
+  const auto t2 = Clock::now();
+  r.points_after = model.num_points();
+  r.proposals = proposals;
+  r.warmup_s = std::chrono::duration<double>(t1 - t0).count();
+  r.run_s = std::chrono::duration<double>(t2 - t1).count();
+  return r;
 }
 
 }  // namespace parsimony::testing

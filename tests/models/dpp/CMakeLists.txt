@@ -6,3 +6,4 @@ parsimony_add_test(NAME lines_test SOURCE lines_test.cc LABEL quality LIBS parsi
 parsimony_add_test(NAME contour_test SOURCE contour_test.cc LABEL quality LIBS parsimony::models)
 parsimony_add_test(NAME curves_test SOURCE curves_test.cc LABEL quality LIBS parsimony::models)
 parsimony_add_test(NAME process_memory_test SOURCE process_memory_test.cc LABEL integration LIBS parsimony::models)
+parsimony_add_test(NAME point_set_test SOURCE point_set_test.cc LABEL unit LIBS parsimony::models)

@@ -3,7 +3,6 @@
 // triangulation's storage, and undo records, caches and scratch buffers stay
 // bounded. A leak of a few bytes per proposal shows up as megabytes here.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -63,37 +62,20 @@ TEST(CompressionMemoryTest, ResidentMemoryStaysFlatOverALongChain) {
   auto problem = std::make_shared<CompressionProblem>(Generated(256), CompressionOptions());
   CompressionModel model(problem);
   Rng rng(7);
-  const auto t0 = std::chrono::steady_clock::now();
-  for (int64_t i = 0; i < kWarmupProposals; ++i) Step(model, kTemperature, rng, nullptr);
-  const int points_before = model.num_points();
-  const int64_t rss_before = testing::ResidentBytes();
-  const auto t1 = std::chrono::steady_clock::now();
-  int min_points = points_before, max_points = points_before;
-  for (int64_t i = 0; i < kRunProposals; ++i) {
-    Step(model, kTemperature, rng, nullptr);
-    min_points = std::min(min_points, model.num_points());
-    max_points = std::max(max_points, model.num_points());
-  }
-  const int64_t rss_after = testing::ResidentBytes();
-  const auto t2 = std::chrono::steady_clock::now();
-  const double growth = static_cast<double>(rss_after - rss_before);
-  std::printf(
-      "points %d after warm-up, %d to %d during the run, %d at the end; RSS %.2f -> %.2f MB "
-      "(%+.3f MB); %.1f s warm-up, %.1f s run\n",
-      points_before, min_points, max_points, model.num_points(), rss_before / 1048576.0,
-      rss_after / 1048576.0, growth / 1048576.0, std::chrono::duration<double>(t1 - t0).count(),
-      std::chrono::duration<double>(t2 - t1).count());
-  RecordProperty("rss_growth_bytes", std::to_string(rss_after - rss_before));
-  RecordProperty("points", std::to_string(model.num_points()));
+  const testing::StationaryRun r =
+      testing::RunStationary(model, kTemperature, kWarmupProposals, kRunProposals, rng);
+  r.Print();
+  RecordProperty("rss_growth_bytes", std::to_string(r.rss_after - r.rss_before));
+  RecordProperty("points", std::to_string(r.points_after));
 
-  EXPECT_LT(growth, kMaxGrowthBytes);
+  EXPECT_LT(r.growth_bytes(), kMaxGrowthBytes);
   // Stationary, so the memory compared is that of one configuration size:
   // far more than the 4 corners, far fewer than the pixels, and within a
   // quarter of where the warm-up left it.
-  EXPECT_GE(points_before, 100);
-  EXPECT_LE(points_before, 5000);
-  EXPECT_GE(min_points, 0.75 * points_before);
-  EXPECT_LE(max_points, 1.25 * points_before);
+  EXPECT_GE(r.points_before, 100);
+  EXPECT_LE(r.points_before, 5000);
+  EXPECT_GE(r.min_points, 0.75 * r.points_before);
+  EXPECT_LE(r.max_points, 1.25 * r.points_before);
   // The incremental energy is still the energy after 350,000 moves: to
   // 1e-8 (rounding of 35x more updates than the 1e-9 check over 10,000 in
   // compression_test; a wrong ΔU shows as 1e-4 and more).

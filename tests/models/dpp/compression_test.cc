@@ -111,7 +111,11 @@ TEST(CompressionQualityTest, FlatRegionsAndGradientsWithFewPoints) {
 TEST(CompressionQualityTest, FewerPointsAsAlphaGrows) {
   const cv::Mat image = Synthetic(128, 2);
   std::vector<size_t> points;
-  for (double alpha : {1e-3, 5e-3, 2.5e-2}) {
+  // A decade apart: below about 1e-2 the prior is small against the
+  // fidelity at these temperatures and 60,000 proposals from four corners
+  // are birth-limited, so neighbouring α give counts within the seeds'
+  // spread (1e-3 against 5e-3 came out either way over six seeds).
+  for (double alpha : {5e-3, 5e-2, 3e-1}) {
     CompressRunOptions o;
     o.model.alpha = alpha;
     o.proposals = 60000;
