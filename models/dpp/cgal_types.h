@@ -15,6 +15,17 @@
 
 namespace parsimony::models::dpp {
 
+// What the compression model needs of a triangle's pixels to price any
+// colours at its vertices: Σ λ_k λ_l, Σ λ_k I_c and Σ I_c² over the pixel
+// centres inside it (λ its barycentric coordinates). Geometry and image
+// only: a recolouring leaves them as they are.
+struct FaceMoments {
+  bool empty = true;  // degenerate, or no pixel centre inside
+  double cross[3][3] = {};
+  double data[3][3] = {};  // [vertex][channel]
+  double sum_sq[3] = {};
+};
+
 struct VertexMark {
   // Index in the model's list of movable points; -1 for the image corners.
   int index = -1;
@@ -22,8 +33,10 @@ struct VertexMark {
   uint32_t id = 0;
   std::array<double, 3> color{};  // channel values, [0, 1]
   // Changes whenever the vertex is created, moved or recoloured (the
-  // compression model's face cache checks it).
+  // compression model's face error cache checks it) ...
   uint64_t stamp = 0;
+  // ... and whenever it is created or moved (its face moments cache).
+  uint64_t placed = 0;
 };
 
 struct FaceMark {
@@ -34,6 +47,10 @@ struct FaceMark {
   // vertices and their stamps when it was computed (CGAL recycles face
   // records, so a record's info may belong to a face long gone).
   uint64_t signature = 0;
+  // The compression model's moments of the face, checked the same way by
+  // `geometry`, a hash of the vertices and their `placed` stamps.
+  FaceMoments moments;
+  uint64_t geometry = 0;
 };
 
 using Kernel = CGAL::Exact_predicates_inexact_constructions_kernel;

@@ -139,6 +139,29 @@ double CompressionModel::EnergyOf(double fidelity_sum, int points) const {
   return (1 - o.alpha) * fidelity_sum / pixels + o.alpha * points / o.poisson;
 }
 
+uint64_t CompressionModel::GeometrySignature(FaceHandle f) const {
+  // In the face's vertex order: the moments are indexed by it, and CGAL may
+  // hold the same triangle in a record with its vertices rotated.
+  uint64_t h = 0x243f6a8885a308d3ULL;
+  for (int k = 0; k < 3; ++k) {
+    h = SplitMix64(SplitMix64(h ^ reinterpret_cast<uintptr_t>(&*f->vertex(k))) ^
+                   f->vertex(k)->info().placed);
+  }
+  return h;
+}
+
+const FaceMoments& CompressionModel::Moments(FaceHandle f) const {
+  const uint64_t geometry = GeometrySignature(f);
+  FaceMark& info = f->info();
+  if (info.geometry != geometry) {
+    info.moments = internal::MomentsOf(
+        problem_->stats, problem_->channels,
+        {f->vertex(0)->point(), f->vertex(1)->point(), f->vertex(2)->point()});
+    info.geometry = geometry;
+  }
+  return info.moments;
+}
+
 uint64_t CompressionModel::Signature(FaceHandle f) const {
   std::array<std::pair<uintptr_t, uint64_t>, 3> v;
   for (int k = 0; k < 3; ++k) {
@@ -153,7 +176,11 @@ uint64_t CompressionModel::Signature(FaceHandle f) const {
 double CompressionModel::CachedError(FaceHandle f) {
   const uint64_t signature = Signature(f);
   if (f->info().signature != signature) {
-    f->info().energy = FaceError(f);
+    // The same arithmetic as FaceError, from the moments' cache: a
+    // recolouring rescans no pixel.
+    f->info().energy = internal::ErrorOf(Moments(f), problem_->channels,
+                                         {&f->vertex(0)->info().color, &f->vertex(1)->info().color,
+                                          &f->vertex(2)->info().color});
     f->info().signature = signature;
   }
   return f->info().energy;
@@ -162,14 +189,19 @@ double CompressionModel::CachedError(FaceHandle f) {
 double CompressionModel::PatchError(const std::vector<VertexHandle>& patch) {
   // Every face touching the patch, once. Faces the change left alone count
   // the same before and after and cancel; their caches stay valid.
-  std::set<FaceHandle> faces;
+  // In address order, as a std::set would hold them, without its
+  // allocations (a tenth of a compression's time).
+  std::vector<FaceHandle>& faces = patch_faces_;
+  faces.clear();
   for (VertexHandle u : patch) {
     if (dt().is_infinite(u)) continue;
     auto f = dt().incident_faces(u), done = f;
     do {
-      if (!dt().is_infinite(f)) faces.insert(f);
+      if (!dt().is_infinite(f)) faces.push_back(f);
     } while (++f != done);
   }
+  std::sort(faces.begin(), faces.end());
+  faces.erase(std::unique(faces.begin(), faces.end()), faces.end());
   double sum = 0;
   for (FaceHandle f : faces) sum += CachedError(f);
   return sum;
@@ -192,19 +224,13 @@ std::array<double, 3> CompressionModel::OptimalColor(VertexHandle v) const {
   do {
     if (dt().is_infinite(f)) continue;
     const int kv = f->index(v);
-    const Point& p0 = f->vertex(0)->point();
-    const Point& p1 = f->vertex(1)->point();
-    const Point& p2 = f->vertex(2)->point();
-    const Affine bary = Barycentric(p0, p1, p2);
-    if (!bary.valid) continue;
-    const PixelSums s = problem_->stats.Triangle(Vec2(p0.x(), p0.y()), Vec2(p1.x(), p1.y()),
-                                                 Vec2(p2.x(), p2.y()));
-    if (s.count == 0) continue;
-    a += Cross(bary, s, kv, kv);
+    const FaceMoments& m = Moments(f);
+    if (m.empty) continue;
+    a += m.cross[kv][kv];
     for (int ch = 0; ch < problem_->channels; ++ch) {
-      double bc = Data(bary, s, kv, ch);
+      double bc = m.data[kv][ch];
       for (int l = 0; l < 3; ++l) {
-        if (l != kv) bc -= f->vertex(l)->info().color[ch] * Cross(bary, s, kv, l);
+        if (l != kv) bc -= f->vertex(l)->info().color[ch] * m.cross[kv][l];
       }
       b[ch] += bc;
     }
@@ -242,7 +268,7 @@ std::array<double, 3> CompressionModel::DrawColor(const std::array<double, 3>& m
 VertexHandle CompressionModel::Insert(const Point& p, const std::array<double, 3>& color) {
   VertexHandle v = set_.Insert(p);
   v->info().color = color;
-  Touch(v);
+  Place(v);
   return v;
 }
 
@@ -255,7 +281,7 @@ void CompressionModel::Rebuild(const Snapshot& s) {
       VertexHandle v = set_.corners()[(p.x() > 0 ? 1 : 0) + (p.y() > 0 ? 2 : 0)];
       CHECK(v->point() == p) << "the first four points must be the image's corners";
       v->info().color = s.colors[i];
-      Touch(v);
+      Place(v);
     } else {
       Insert(p, s.colors[i]);
     }
@@ -407,7 +433,7 @@ Proposal CompressionModel::ProposeRelocation(Rng& rng) {
     p.feasible = false;
     return p;
   }
-  Touch(v);
+  Place(v);
   const double added = PatchError(patch);
   fidelity_sum_ += added - before;
   energy_ = EnergyOf(fidelity_sum_, num_points());
@@ -459,13 +485,13 @@ void CompressionModel::Reject() {
     case kDeath: {
       VertexHandle v = set_.PutBack(undo_.removed);
       v->info().color = undo_.color;
-      Touch(v);
+      Place(v);
       PatchError(Star(v));
       break;
     }
     case kRelocate:
       set_.MoveBack(undo_.vertex, undo_.position);
-      Touch(undo_.vertex);
+      Place(undo_.vertex);
       PatchError(Star(undo_.vertex));
       break;
     case kColor:

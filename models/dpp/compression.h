@@ -160,7 +160,15 @@ class CompressionModel {
   // faces it did not touch cost a hash, not a scan of their pixels.
   double CachedError(FaceHandle f);
   uint64_t Signature(FaceHandle f) const;
+  // After v's colour changed (Touch) or v was created or moved (Place):
+  // the stamps the face caches check.
   void Touch(VertexHandle v) { v->info().stamp = ++next_stamp_; }
+  void Place(VertexHandle v) { v->info().stamp = v->info().placed = ++next_stamp_; }
+  // The face's moments from its record's cache when `GeometrySignature`
+  // says they are of these vertices where they are now, else computed and
+  // cached; the cache of FaceError's pixel scan.
+  const FaceMoments& Moments(FaceHandle f) const;
+  uint64_t GeometrySignature(FaceHandle f) const;
   double EnergyOf(double fidelity_sum, int points) const;
   // Σ CachedError over every face touching the patch's vertices.
   double PatchError(const std::vector<VertexHandle>& patch);
@@ -195,6 +203,7 @@ class CompressionModel {
   uint64_t next_stamp_ = 0;
   double energy_ = 0;
   Undo undo_;
+  std::vector<FaceHandle> patch_faces_;  // PatchError's scratch
 };
 
 

@@ -35,18 +35,13 @@ void CompressionModel::RefitColors() {
   std::vector<Eigen::Triplet<double>> triplets;
   Eigen::MatrixXd b = Eigen::MatrixXd::Zero(n, channels);
   for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) {
-    const Point &p0 = f->vertex(0)->point(), &p1 = f->vertex(1)->point(),
-                &p2 = f->vertex(2)->point();
-    const Affine bary = Barycentric(p0, p1, p2);
-    if (!bary.valid) continue;
-    const PixelSums s = problem_->stats.Triangle(Vec2(p0.x(), p0.y()), Vec2(p1.x(), p1.y()),
-                                                 Vec2(p2.x(), p2.y()));
-    if (s.count == 0) continue;
+    const FaceMoments& m = Moments(f);
+    if (m.empty) continue;
     int ids[3];
     for (int k = 0; k < 3; ++k) ids[k] = id.at(&*f->vertex(k));
     for (int k = 0; k < 3; ++k) {
-      for (int l = 0; l < 3; ++l) triplets.emplace_back(ids[k], ids[l], Cross(bary, s, k, l));
-      for (int ch = 0; ch < channels; ++ch) b(ids[k], ch) += Data(bary, s, k, ch);
+      for (int l = 0; l < 3; ++l) triplets.emplace_back(ids[k], ids[l], m.cross[k][l]);
+      for (int ch = 0; ch < channels; ++ch) b(ids[k], ch) += m.data[k][ch];
     }
   }
   Eigen::SparseMatrix<double> a(n, n);
@@ -152,17 +147,31 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   cv::Mat map(h, w, CV_32F, error.data());
   const int k = std::max(3, 2 * static_cast<int>(spacing / 2) + 1);
   cv::boxFilter(map, map, -1, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-  std::vector<int> order(error.size());
-  for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+  // Below the error 8-bit rounding leaves (half a level a channel) no point
+  // pays: a simple image stops growing there instead of filling a budget
+  // with points no file needs. Those pixels are never candidates, and on
+  // clipart they are most of the image.
+  const double negligible = channels * (0.5 / 255) * (0.5 / 255);
+  std::vector<int> order;
+  for (size_t i = 0; i < error.size(); ++i) {
+    if (error[i] > negligible) order.push_back(static_cast<int>(i));
+  }
   const auto larger = [&](int a, int b) {
     return error[a] != error[b] ? error[a] > error[b] : a < b;
   };
   // Only the head of the order is ever read, as a rule: sorting all pixels
-  // took 14 % of a 4 KB compression. The rest is sorted if the loop gets
-  // there, so the order is the full sort's either way.
-  size_t sorted = std::min(order.size(), size_t{16} * static_cast<size_t>(count) + 4096);
-  std::nth_element(order.begin(), order.begin() + static_cast<long>(sorted), order.end(), larger);
-  std::sort(order.begin(), order.begin() + static_cast<long>(sorted), larger);
+  // took 14 % of a 4 KB compression. The order is extended in doubling
+  // chunks if the loop gets there, so it is the full sort's either way.
+  size_t sorted = 0;
+  auto extend = [&](size_t to) {
+    to = std::min(order.size(), to);
+    std::nth_element(order.begin() + static_cast<long>(sorted), order.begin() + static_cast<long>(to),
+                     order.end(), larger);
+    std::sort(order.begin() + static_cast<long>(sorted), order.begin() + static_cast<long>(to),
+              larger);
+    sorted = to;
+  };
+  extend(size_t{16} * static_cast<size_t>(count) + 4096);
   // Chosen pixels on a grid of `spacing` cells: a candidate closer than
   // `spacing` to a chosen one or to a vertex is skipped.
   const int gw = static_cast<int>(std::ceil(w / spacing)) + 1;
@@ -176,18 +185,11 @@ int CompressionModel::InsertAtLargestErrors(int count, double spacing_px, bool t
   // Tested candidates fail often where the largest errors sit on sharp
   // edges (late in a budget, most of them): a few points to add may take
   // hundreds of tries (at 4x + 100, a 2 KB emoji stopped 20 % short).
-  // Below the error 8-bit rounding leaves (half a level a channel) no point
-  // pays: a simple image stops growing there instead of filling a budget
-  // with points no file needs.
-  const double negligible = channels * (0.5 / 255) * (0.5 / 255);
   int inserted = 0, tried = 0;
   for (size_t next = 0; next < order.size(); ++next) {
-    if (next == sorted) {
-      std::sort(order.begin() + static_cast<long>(sorted), order.end(), larger);
-      sorted = order.size();
-    }
+    if (next == sorted) extend(2 * sorted);
     const int i = order[next];
-    if (inserted >= count || tried > 8 * count + 1000 || error[i] <= negligible) break;
+    if (inserted >= count || tried > 8 * count + 1000) break;
     const int x = i % w, y = i / w;
     const int gx = static_cast<int>(x / spacing), gy = static_cast<int>(y / spacing);
     bool free = true;

@@ -54,30 +54,48 @@ inline double Data(const Affine& f, const PixelSums& s, int k, int ch) {
 }
 
 
-// Σ over the pixels of triangle p with vertex colours c of the squared
-// error, from the image's moments.
-inline double TriangleError(const ImageStats& stats, int channels, const std::array<Point, 3>& p,
-                     const std::array<const std::array<double, 3>*, 3>& c) {
+static_assert(kMaxChannels == 3, "FaceMoments (cgal_types.h) holds three channels");
+
+// The moments of triangle p over the image.
+inline FaceMoments MomentsOf(const ImageStats& stats, int channels,
+                             const std::array<Point, 3>& p) {
+  FaceMoments m;
   const Affine bary = Barycentric(p[0], p[1], p[2]);
-  if (!bary.valid) return 0;
+  if (!bary.valid) return m;
   const PixelSums s = stats.Triangle(Vec2(p[0].x(), p[0].y()), Vec2(p[1].x(), p[1].y()),
                                      Vec2(p[2].x(), p[2].y()));
-  if (s.count == 0) return 0;
-  double cross[3][3];
+  if (s.count == 0) return m;
+  m.empty = false;
   for (int k = 0; k < 3; ++k) {
-    for (int l = k; l < 3; ++l) cross[k][l] = cross[l][k] = Cross(bary, s, k, l);
+    for (int l = k; l < 3; ++l) m.cross[k][l] = m.cross[l][k] = Cross(bary, s, k, l);
+    for (int ch = 0; ch < channels; ++ch) m.data[k][ch] = Data(bary, s, k, ch);
   }
+  for (int ch = 0; ch < channels; ++ch) m.sum_sq[ch] = s.sum_sq[ch];
+  return m;
+}
+
+// Σ over a triangle's pixels of the squared error of vertex colours c.
+inline double ErrorOf(const FaceMoments& m, int channels,
+                      const std::array<const std::array<double, 3>*, 3>& c) {
+  if (m.empty) return 0;
   double e = 0;
   for (int ch = 0; ch < channels; ++ch) {
-    double v = s.sum_sq[ch];
+    double v = m.sum_sq[ch];
     for (int k = 0; k < 3; ++k) {
       const double ck = (*c[k])[ch];
-      v -= 2 * ck * Data(bary, s, k, ch);
-      for (int l = 0; l < 3; ++l) v += ck * (*c[l])[ch] * cross[k][l];
+      v -= 2 * ck * m.data[k][ch];
+      for (int l = 0; l < 3; ++l) v += ck * (*c[l])[ch] * m.cross[k][l];
     }
     e += v;
   }
   return std::max(0.0, e);
+}
+
+// Σ over the pixels of triangle p with vertex colours c of the squared
+// error, from the image's moments.
+inline double TriangleError(const ImageStats& stats, int channels, const std::array<Point, 3>& p,
+                            const std::array<const std::array<double, 3>*, 3>& c) {
+  return ErrorOf(MomentsOf(stats, channels, p), channels, c);
 }
 
 // Calls fn(x, y, l) for every pixel (x, y) of a width x height raster whose
