@@ -83,6 +83,24 @@ PowerSums SumsOf(const std::vector<OrientedEdge>& edges,
   return sums;
 }
 
+// The N×N top-left system of a·x = rhs by LDLT; false when it is not
+// clearly positive definite (a degree too high for the pixels).
+template <int N>
+bool SolveFixed(const Eigen::Matrix4d& a, const Eigen::Matrix<double, 4, 2>& rhs,
+                Eigen::Matrix<double, 4, 2>* x) {
+  const Eigen::LDLT<Eigen::Matrix<double, N, N>> ldlt(a.template topLeftCorner<N, N>());
+  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return false;
+  const Eigen::Matrix<double, N, 1> diag = ldlt.vectorD();
+  if (diag.minCoeff() <= 1e-12 * std::max(1e-300, diag.maxCoeff())) return false;
+  // Column by column: a matrix right-hand side takes Eigen's general
+  // triangular solver, a vector its fixed-size one.
+  for (int col = 0; col < 2; ++col) {
+    const Eigen::Matrix<double, N, 1> b = rhs.template block<N, 1>(0, col);
+    x->template block<N, 1>(0, col) = ldlt.solve(b);
+  }
+  return true;
+}
+
 // Solves the degree-d normal equations from power sums. Returns false when
 // the system is degenerate.
 bool SolveFromSums(const PowerSums& sums, int d, std::array<Vec2, 4>* control,
@@ -105,11 +123,17 @@ bool SolveFromSums(const PowerSums& sums, int d, std::array<Vec2, 4>* control,
   }
   const int n = d + 1;
   if (sums.count < n) return false;
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(a.topLeftCorner(n, n));
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return false;
-  const Eigen::VectorXd diag = ldlt.vectorD();
-  if (diag.minCoeff() <= 1e-12 * std::max(1e-300, diag.maxCoeff())) return false;
-  const Eigen::MatrixXd x = ldlt.solve(rhs.topRows(n));
+  // Fixed sizes: this runs for every proposal of the sketch chain, and a
+  // dynamic LDLT's heap allocations were a third of its time.
+  Eigen::Matrix<double, 4, 2> x;
+  bool solved = false;
+  switch (n) {
+    case 2: solved = SolveFixed<2>(a, rhs, &x); break;
+    case 3: solved = SolveFixed<3>(a, rhs, &x); break;
+    case 4: solved = SolveFixed<4>(a, rhs, &x); break;
+    default: return false;
+  }
+  if (!solved) return false;
   double err = sums.q;
   for (int k = 0; k < n; ++k) {
     (*control)[k] = x.row(k).transpose();
