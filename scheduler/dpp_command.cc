@@ -277,7 +277,15 @@ class DppCompressCommand final : public Command {
     io::PointImage out;
     std::string bytes;
     Steps steps;
+    // The size as a function of the count asked for is close to linear but
+    // not proportional (closer points code in fewer bytes, and tiles drop
+    // what lies outside their cores), so the next count is the secant
+    // through the last two runs, the first correction a proportional one.
+    // The run kept is the largest that fits.
     int runs = 0;
+    int64_t last_asked = -1, last_size = -1;
+    io::PointImage best_out;
+    std::string best_bytes;
     for (; runs < 3; ++runs) {
       StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
       if (!points.ok()) return points.status();
@@ -285,16 +293,39 @@ class DppCompressCommand final : public Command {
       out = ToPointImage(*points, gray, steps);
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
+      if (budget > 0 && size <= budget && size > static_cast<int64_t>(best_bytes.size())) {
+        best_out = out;
+        best_bytes = bytes;
+      }
       // The window, [0.97, 1] of the budget while reruns are left (bytes
       // left unused are quality given away), [0.9, 1] at the last.
       const double low = runs < 2 ? 0.97 : 0.9;
       if (budget <= 0 || (size <= budget && size >= std::ceil(low * budget))) break;
-      if (ctx.monitor->cut()) break;  // no rerun past --time-limit
-      const double per_point =
-          std::max(0.5, double(size - fixed) / std::max<size_t>(1, out.points.size() - 4));
-      const int next = PointsFor(0.985 * budget, fixed, per_point);
-      if (size < budget && next <= t.total_points) break;  // the image needs no more
-      t.total_points = next;
+      if (ctx.monitor->cut() || runs == 2) break;  // no rerun past --time-limit
+      const double target = 0.985 * budget;
+      const int64_t asked = t.total_points;
+      double next = asked * (target - fixed) / std::max<double>(1, size - fixed);
+      if (last_size >= 0 && size != last_size && asked != last_asked) {
+        next = asked + (target - size) * double(asked - last_asked) / double(size - last_size);
+      }
+      // The tiles kept well under the points asked for (their chains found
+      // no point that pays), or more points asked for gave no more bytes:
+      // the image needs no more.
+      const int64_t kept = static_cast<int64_t>(out.points.size()) - 4;
+      if (size < budget && (kept < 0.9 * asked ||
+                            (last_size >= 0 && asked > last_asked && size <= last_size))) {
+        break;
+      }
+      next = std::clamp(next, 0.5 * asked, 2.0 * asked);
+      last_asked = asked;
+      last_size = size;
+      t.total_points = std::max(1, static_cast<int>(next));
+      if (t.total_points == asked) break;
+    }
+    if (!best_bytes.empty() && (static_cast<int64_t>(bytes.size()) > budget ||
+                                best_bytes.size() > bytes.size())) {
+      out = std::move(best_out);
+      bytes = std::move(best_bytes);
     }
     if (budget > 0 && static_cast<int64_t>(bytes.size()) > budget && ctx.monitor->cut()) {
       return ResourceExhausted("stopped at --time-limit with " + std::to_string(bytes.size()) +

@@ -93,6 +93,44 @@ void DrawCurve(const Bezier& curve, double thickness, const cv::Scalar& color,
                 kShift);
 }
 
+void DrawVariableCurve(const Bezier& curve, const std::function<double(double)>& width_at,
+                       const cv::Scalar& color, cv::Mat* image) {
+  // Coverage of each pixel: the largest over samples every 0.2 px of
+  // clamp(r(t) + 0.5 - distance to the sample, 0, 1), then blended with the
+  // colour: round ends, and a width that follows width_at exactly.
+  const int n = std::max(16, static_cast<int>(curve.Length() / 0.2));
+  cv::Mat coverage(image->size(), CV_32F, cv::Scalar(0));
+  for (int i = 0; i <= n; ++i) {
+    const double t = static_cast<double>(i) / n;
+    const Vec2 c = curve.Eval(t);
+    const double r = 0.5 * std::max(0.5, width_at(t));
+    const int x0 = std::max(0, static_cast<int>(std::floor(c.x() - r - 1)));
+    const int x1 = std::min(image->cols - 1, static_cast<int>(std::ceil(c.x() + r + 1)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(c.y() - r - 1)));
+    const int y1 = std::min(image->rows - 1, static_cast<int>(std::ceil(c.y() + r + 1)));
+    for (int y = y0; y <= y1; ++y) {
+      float* row = coverage.ptr<float>(y);
+      for (int x = x0; x <= x1; ++x) {
+        // Pixel centres at +0.5 (engine/README.md).
+        const double d = std::hypot(x + 0.5 - c.x(), y + 0.5 - c.y());
+        const float v = static_cast<float>(std::clamp(r + 0.5 - d, 0.0, 1.0));
+        row[x] = std::max(row[x], v);
+      }
+    }
+  }
+  for (int y = 0; y < image->rows; ++y) {
+    const float* cov = coverage.ptr<float>(y);
+    uint8_t* px = image->ptr<uint8_t>(y);
+    for (int x = 0; x < image->cols; ++x) {
+      if (cov[x] <= 0) continue;
+      for (int ch = 0; ch < image->channels(); ++ch) {
+        uint8_t& v = px[x * image->channels() + ch];
+        v = cv::saturate_cast<uint8_t>(v + cov[x] * (color[ch] - v));
+      }
+    }
+  }
+}
+
 Drawing GenerateDrawing(const DrawingOptions& o) {
   Rng rng(StreamKey{o.seed, 0, 0, 0, 0x4452415747});  // "DRAWG"
   Drawing d;
@@ -105,7 +143,9 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
     return p.x() >= o.margin && p.y() >= o.margin && p.x() <= o.width - o.margin &&
            p.y() <= o.height - o.margin;
   };
-  const double sep = o.separation_px + o.thickness;
+  const double widest =
+      std::max(o.thickness, o.thickness_end) * (1 + std::max(0.0, o.pressure));
+  const double sep = o.separation_px + widest;
   Grid grid(std::max(4.0, sep));
   const double diag = std::hypot(o.width, o.height);
   int attempts = 0;
@@ -216,7 +256,17 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
           p += o.stroke_jitter * Vec2(rng.Normal(), rng.Normal());
         }
       }
-      DrawCurve(stroke, o.thickness, cv::Scalar(0), &d.image);
+      if (o.thickness_end > 0 || o.pressure != 0) {
+        const double w0 = o.thickness, w1 = o.thickness_end > 0 ? o.thickness_end : o.thickness;
+        DrawVariableCurve(
+            stroke,
+            [&](double t) {
+              return (w0 + (w1 - w0) * t) * (1 + o.pressure * std::sin(6 * M_PI * t));
+            },
+            cv::Scalar(0), &d.image);
+      } else {
+        DrawCurve(stroke, o.thickness, cv::Scalar(0), &d.image);
+      }
     }
   }
   return d;

@@ -4,6 +4,7 @@
 #define PARSIMONY_TESTS_SUPPORT_DRAWINGS_H_
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -24,6 +25,12 @@ struct DrawingOptions {
   double t_junction_fraction = 0.3;
   // Stroke width in pixels.
   double thickness = 2.0;
+  // A varying width, as pens and brushes draw: `thickness` at a curve's
+  // start, `thickness_end` at its end, linearly between (a tapered stroke;
+  // <= 0: constant), times 1 + pressure · sin(6πt) (a hand's pressure, three
+  // swells a curve; 0: none). Drawn with round ends.
+  double thickness_end = 0;
+  double pressure = 0;
   // Each curve drawn as this many jittered strokes (1: clean); with
   // min_strokes_per_curve > 0, a number drawn per curve in
   // [min_strokes_per_curve, strokes_per_curve].
@@ -58,6 +65,12 @@ Drawing GenerateDrawing(const DrawingOptions& options);
 // `thickness` pixels in `color`.
 void DrawCurve(const Bezier& curve, double thickness, const cv::Scalar& color,
                cv::Mat* image);
+
+// Draws `curve` with width width_at(t) (t in [0, 1]), anti-aliased (each
+// pixel covered by the disc of the nearest sample, with a 1 px ramp), with
+// round ends.
+void DrawVariableCurve(const Bezier& curve, const std::function<double(double)>& width_at,
+                       const cv::Scalar& color, cv::Mat* image);
 
 // Distances between two curve networks, by dense sampling (0.25 px).
 struct NetworkDistance {

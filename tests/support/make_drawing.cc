@@ -1,6 +1,7 @@
 // Writes one generated line drawing (and optionally its true curves as SVG),
 // for benchmarks and by-hand checks:
 //   parsimony_make_drawing OUT.png [--size N] [--curves N] [--thickness PX]
+//                          [--thickness-end PX] [--pressure P]
 //                          [--strokes N] [--seed S] [--truth TRUTH.svg]
 #include <cstdio>
 #include <cstdlib>
@@ -14,7 +15,8 @@
 int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr,
-                 "usage: %s OUT.png [--size N] [--curves N] [--thickness PX] [--strokes N] "
+                 "usage: %s OUT.png [--size N] [--curves N] [--thickness PX] [--thickness-end PX] "
+                 "[--pressure P] [--strokes N] "
                  "[--seed S] [--truth TRUTH.svg] [--pbm OUT.pbm]\n",
                  argv[0]);
     return 2;
@@ -30,6 +32,10 @@ int main(int argc, char** argv) {
       o.num_curves = std::atoi(v);
     } else if (flag == "--thickness") {
       o.thickness = std::atof(v);
+    } else if (flag == "--thickness-end") {
+      o.thickness_end = std::atof(v);
+    } else if (flag == "--pressure") {
+      o.pressure = std::atof(v);
     } else if (flag == "--strokes") {
       o.strokes_per_curve = std::atoi(v);
     } else if (flag == "--pieces") {

@@ -11,6 +11,8 @@
 #include <sstream>
 #include <string>
 
+#include <gtest/gtest.h>
+
 #include "engine/chain.h"
 #include "engine/rng.h"
 
@@ -77,6 +79,22 @@ StationaryRun RunStationary(Model& model, double temperature, int64_t warmup, in
   r.warmup_s = std::chrono::duration<double>(t1 - t0).count();
   r.run_s = std::chrono::duration<double>(t2 - t1).count();
   return r;
+}
+
+// What every memory test of a chain expects of its run (recorded as test
+// properties too): memory no more than `max_growth_bytes` up, and a
+// stationary configuration size, so that the memory compared is that of one
+// size: at least `min_points` (far more than the corners), far fewer than
+// the pixels, and within a quarter of where the warm-up left it.
+inline void ExpectFlatAndStationary(const StationaryRun& r, int min_points,
+                                    double max_growth_bytes) {
+  ::testing::Test::RecordProperty("rss_growth_bytes", std::to_string(r.rss_after - r.rss_before));
+  ::testing::Test::RecordProperty("points", std::to_string(r.points_after));
+  EXPECT_LT(r.growth_bytes(), max_growth_bytes);
+  EXPECT_GE(r.points_before, min_points);
+  EXPECT_LE(r.points_before, 5000);
+  EXPECT_GE(r.min_points, 0.75 * r.points_before);
+  EXPECT_LE(r.max_points, 1.25 * r.points_before);
 }
 
 }  // namespace parsimony::testing

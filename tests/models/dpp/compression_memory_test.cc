@@ -65,17 +65,7 @@ TEST(CompressionMemoryTest, ResidentMemoryStaysFlatOverALongChain) {
   const testing::StationaryRun r =
       testing::RunStationary(model, kTemperature, kWarmupProposals, kRunProposals, rng);
   r.Print();
-  RecordProperty("rss_growth_bytes", std::to_string(r.rss_after - r.rss_before));
-  RecordProperty("points", std::to_string(r.points_after));
-
-  EXPECT_LT(r.growth_bytes(), kMaxGrowthBytes);
-  // Stationary, so the memory compared is that of one configuration size:
-  // far more than the 4 corners, far fewer than the pixels, and within a
-  // quarter of where the warm-up left it.
-  EXPECT_GE(r.points_before, 100);
-  EXPECT_LE(r.points_before, 5000);
-  EXPECT_GE(r.min_points, 0.75 * r.points_before);
-  EXPECT_LE(r.max_points, 1.25 * r.points_before);
+  testing::ExpectFlatAndStationary(r, 100, kMaxGrowthBytes);
   // The incremental energy is still the energy after 350,000 moves: to
   // 1e-8 (rounding of 35x more updates than the 1e-9 check over 10,000 in
   // compression_test; a wrong ΔU shows as 1e-4 and more).

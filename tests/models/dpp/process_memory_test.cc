@@ -53,18 +53,8 @@ TEST(ProcessMemoryTest, ResidentMemoryStaysFlatOverALongLineNetworkChain) {
   const testing::StationaryRun r =
       testing::RunStationary(model, kTemperature, kWarmupProposals, kRunProposals, rng);
   r.Print();
-  RecordProperty("rss_growth_bytes", std::to_string(r.rss_after - r.rss_before));
-  RecordProperty("points", std::to_string(r.points_after));
-
-  EXPECT_LT(r.growth_bytes(), kMaxGrowthBytes);
-  // Stationary, so the memory compared is that of one configuration size:
-  // far more than the 4 corners, far fewer than the pixels, and within a
-  // quarter of where the warm-up left it. The chain kept moving.
-  EXPECT_GE(r.points_before, 50);
-  EXPECT_LE(r.points_before, 5000);
-  EXPECT_GE(r.min_points, 0.75 * r.points_before);
-  EXPECT_LE(r.max_points, 1.25 * r.points_before);
-  EXPECT_GT(r.accepted, kRunProposals / 100);
+  testing::ExpectFlatAndStationary(r, 50, kMaxGrowthBytes);
+  EXPECT_GT(r.accepted, kRunProposals / 100);  // the chain kept moving
   // The incremental energy is still the energy after 350,000 moves.
   //
   // A relocation is kept only when the faces around the moved vertex stay

@@ -124,6 +124,45 @@ TEST_P(FreeEndsTest, EndWhereTheInkEnds) {
 
 INSTANTIATE_TEST_SUITE_P(Widths, FreeEndsTest, ::testing::Values(6, 10, 16, 20));
 
+// Issue 12: widths that vary along a stroke, as pens and brushes draw them:
+// tapered from one width to another, and swelling with a hand's pressure
+// (three swells a curve). Two seeds each.
+struct VaryingWidth {
+  double start, end, pressure;
+};
+
+class VaryingWidthTest : public ::testing::TestWithParam<VaryingWidth> {};
+
+TEST_P(VaryingWidthTest, CentrelinesAndEndsOfVaryingStrokes) {
+  const VaryingWidth w = GetParam();
+  int curves = 0, truth = 0, found = 0, total = 0;
+  double mean = 0;
+  for (uint64_t seed : {21, 22}) {
+    DrawingOptions o = Base(seed * 10 + static_cast<uint64_t>(w.start));
+    o.thickness = w.start;
+    o.thickness_end = w.end;
+    o.pressure = w.pressure;
+    const Drawing d = GenerateDrawing(o);
+    const Outcome out = RunSketch(d);
+    curves += static_cast<int>(out.curves);
+    truth += d.num_chains;
+    mean += out.mean_px / 2;
+    found += out.ends_found;
+    total += out.ends_total;
+  }
+  std::printf("width %.0f -> %.0f px, pressure %.1f: %d curves (truth %d), mean distance %.3f px, "
+              "free ends within 2 px %d of %d\n",
+              w.start, w.end, w.pressure, curves, truth, mean, found, total);
+  EXPECT_LE(mean, 0.6);
+  EXPECT_NEAR(curves, truth, 0.2 * truth);
+  EXPECT_GE(found, 0.9 * total);
+}
+
+INSTANTIATE_TEST_SUITE_P(Widths, VaryingWidthTest,
+                         ::testing::Values(VaryingWidth{2, 12, 0}, VaryingWidth{14, 3, 0},
+                                           VaryingWidth{4, 0, 0.5}, VaryingWidth{8, 0, 0.4},
+                                           VaryingWidth{2, 16, 0.3}));
+
 TEST(SketchQualityTest, SketchyStrokes) {
   // Each curve drawn as 2 to 5 jittered, overlapping strokes (Fig. 4.10).
   DrawingOptions o = Base(41);
