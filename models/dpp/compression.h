@@ -9,7 +9,7 @@
 // Kernels (6.2.3), each with probability 1/3: birth or death (births drawn
 // from the image-gradient magnitude through an alias table, deaths uniform;
 // Green ratio), relocation of a point within a disc, accepted only inside its
-// safety domain (the triangulation's combinatorics unchanged: symmetric), and
+// safety domain (the same neighbours, PointSet::SafetyDomain: symmetric), and
 // color refit: a vertex's color drawn around its closed-form optimum over its
 // star (an independence proposal, exactly accounted). New points get their
 // color the same way.
