@@ -301,7 +301,7 @@ class DppCompressCommand final : public Command {
       // left unused are quality given away), [0.9, 1] at the last.
       const double low = runs < 2 ? 0.97 : 0.9;
       if (budget <= 0 || (size <= budget && size >= std::ceil(low * budget))) break;
-      if (ctx.monitor->cut() || runs == 2) break;  // no rerun past --time-limit
+      if (ctx.monitor->cut() || runs == 2) break;  // the last run, or past --time-limit
       const double target = 0.985 * budget;
       const int64_t asked = t.total_points;
       double next = asked * (target - fixed) / std::max<double>(1, size - fixed);
@@ -322,8 +322,7 @@ class DppCompressCommand final : public Command {
       t.total_points = std::max(1, static_cast<int>(next));
       if (t.total_points == asked) break;
     }
-    if (!best_bytes.empty() && (static_cast<int64_t>(bytes.size()) > budget ||
-                                best_bytes.size() > bytes.size())) {
+    if (!best_bytes.empty()) {
       out = std::move(best_out);
       bytes = std::move(best_bytes);
     }

@@ -5,8 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <set>
-
 #include <sstream>
 
 #include <glog/logging.h>
@@ -14,15 +12,10 @@
 
 #include "engine/rng.h"
 #include "models/dpp/process.h"
-#include "models/dpp/point_set.h"
 #include "models/dpp/triangle_moments.h"
 
 namespace parsimony::models::dpp {
 
-using internal::Affine;
-using internal::Barycentric;
-using internal::Cross;
-using internal::Data;
 using internal::TriangleError;
 
 namespace {
@@ -278,7 +271,7 @@ void CompressionModel::Rebuild(const Snapshot& s) {
     const Point p(s.points[i][0], s.points[i][1]);
     if (i < 4) {
       // The corners in whatever order the snapshot holds them.
-      VertexHandle v = set_.corners()[(p.x() > 0 ? 1 : 0) + (p.y() > 0 ? 2 : 0)];
+      VertexHandle v = set_.corners()[PointSet::CornerIndex(p.x(), p.y())];
       CHECK(v->point() == p) << "the first four points must be the image's corners";
       v->info().color = s.colors[i];
       Place(v);

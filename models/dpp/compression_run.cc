@@ -100,7 +100,7 @@ Status CheckCompressionOf(const cv::Mat& image, const CompressedImage& points,
   for (int i = 0; i < 4; ++i) {
     const double x = points.points[i][0], y = points.points[i][1];
     const bool corner = (x == 0 || x == points.width) && (y == 0 || y == points.height);
-    const int k = (x > 0 ? 1 : 0) + (y > 0 ? 2 : 0);
+    const int k = PointSet::CornerIndex(x, y);
     if (!corner || seen[k]) {
       return InvalidArgument(std::string(caller) +
                              ": the first four points must be the image's corners");

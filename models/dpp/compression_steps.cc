@@ -18,10 +18,6 @@
 
 namespace parsimony::models::dpp {
 
-using internal::Affine;
-using internal::Barycentric;
-using internal::Cross;
-using internal::Data;
 using internal::PointInPolygon;
 using internal::TriangleError;
 

@@ -50,6 +50,8 @@ class PointSet {
   // The corners of a width × height image (ids 0..3, in the order (0, 0),
   // (w, 0), (0, h), (w, h)) and no movable point.
   void Reset(int width, int height);
+  // The index in that order of the corner at (x, y).
+  static int CornerIndex(double x, double y) { return (x > 0 ? 1 : 0) + (y > 0 ? 2 : 0); }
 
   // Inserts a movable point with the next id (or `id`, when rebuilding from
   // a snapshot), appended to the list. The caller checks that no vertex is
