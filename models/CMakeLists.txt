@@ -17,6 +17,7 @@ add_library(parsimony_models STATIC
   dpp/process.cc
   dpp/point_set.cc
   dpp/process_kernels.cc
+  sketch/explore.cc
   sketch/finalize.cc
   sketch/fit.cc
   sketch/graph.cc

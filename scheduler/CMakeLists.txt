@@ -25,6 +25,7 @@ add_library(parsimony_cli STATIC
   dpp_lines_tiled.cc
   report_command.cc
   sketch_command.cc
+  sketch_tiled.cc
 )
 target_link_libraries(parsimony_cli PUBLIC parsimony::scheduler parsimony::models)
 target_compile_definitions(parsimony_cli PRIVATE PARSIMONY_VERSION="${PROJECT_VERSION}")

@@ -11,6 +11,7 @@
 #include "io/svg.h"
 #include "models/sketch/sketch.h"
 #include "scheduler/parallel.h"
+#include "scheduler/sketch_tiled.h"
 
 namespace parsimony::scheduler {
 namespace {
@@ -57,6 +58,13 @@ class SketchCommand final : public Command {
                     "anneal in this many seconds (cooling follows the clock)",
                     Bounds::OpenClosed(0, 604800).Or(-1, "by proposals"),
                     "SketchOptions.max_seconds");
+    flags.AddInt("tile", &tiles_.tile_px,
+                 "drawings wider or taller than this (px) run in tiles of about this side: "
+                 "skeletons concurrently, the exploration split by tile with a seam pass",
+                 Bounds::Closed(64, 65535), "TileOptions.tile_px");
+    flags.AddDouble("seam-start", &options_.seam_start,
+                    "in tiles, the seam pass starts at this fraction of the initial temperature",
+                    Bounds::OpenClosed(0, 1), "SketchOptions.seam_start");
     flags.AddString("dump-initial", &dump_initial_,
                     "write the initial segments, with their ids, to this SVG");
     flags.AddString("constraints", &constraints_path_,
@@ -66,7 +74,7 @@ class SketchCommand final : public Command {
   Status CheckOptions() const override {
     sk::SketchOptions o = options_;
     o.skeleton.open_curves = !no_open_curves_;
-    return o.Check();
+    return TiledSketchOptions{o, tiles_}.Check();
   }
 
   std::vector<NamedPath> ExtraInputs() const override {
@@ -101,8 +109,8 @@ class SketchCommand final : public Command {
     OpenMpExecutor executor(ctx.num_threads);
     TemperingCallback callback = ctx.monitor->Callback("sketch: exploring " + ctx.input);
     ctx.progress->Update("sketch: skeleton " + ctx.input);
-    StatusOr<sk::SketchResult> result =
-        sk::VectorizeSketch(image->pixels, options, constraints, executor, callback);
+    StatusOr<sk::SketchResult> result = VectorizeSketchTiled(
+        image->pixels, TiledSketchOptions{options, tiles_}, constraints, executor, callback);
     if (!result.ok()) return result.status();
 
     const double width = stroke_width_ > 0 ? stroke_width_ : result->median_thickness_px;
@@ -159,6 +167,8 @@ class SketchCommand final : public Command {
                     {"lambda", options.energy.lambda},
                     {"mu", options.energy.mu}}},
         {"chains", options.num_chains},
+        {"regions", result->num_regions},
+        {"seam_hyperedges", result->seam_hyperedges},
         {"run", summary},
         {"warnings", result->warnings},
         {"timings_s", {{"skeleton", result->skeleton_seconds},
@@ -169,6 +179,7 @@ class SketchCommand final : public Command {
 
  private:
   sk::SketchOptions options_;
+  TileOptions tiles_ = TiledSketchOptions().tiles;
   bool no_open_curves_ = false;
   int chains_ = -1;
   double stroke_width_ = -1;

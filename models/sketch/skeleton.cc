@@ -894,6 +894,17 @@ cv::Mat ZhangSuenThinning(const cv::Mat& mask) {
 
 }  // namespace internal
 
+int InkThreshold(const cv::Mat& gray, const SkeletonOptions& options) {
+  if (options.threshold >= 0) return options.threshold;
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(gray, &lo, &hi);
+  if (hi - lo < kMinOtsuContrast) return lo < 128 ? 255 : 1;
+  cv::Mat ink;
+  // THRESH_BINARY_INV makes ink of gray <= t, so "darker than" t + 1.
+  const double t = cv::threshold(gray, ink, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
+  return std::clamp(static_cast<int>(t) + 1, 1, 255);
+}
+
 Status SkeletonOptions::Check() const {
   if (threshold != -1 && (threshold < 1 || threshold > 255)) {
     return InvalidArgument("SkeletonOptions.threshold = " + std::to_string(threshold) +

@@ -67,6 +67,13 @@ struct Skeleton {
 StatusOr<Skeleton> ExtractSkeleton(const cv::Mat& gray,
                                    const SkeletonOptions& options);
 
+// The gray level below which a pixel of `gray` is ink, as ExtractSkeleton
+// decides it: options.threshold, or Otsu's on the whole image. A large scan
+// split into tiles binarizes every tile with this one level (each tile's
+// own histogram would shift it from tile to tile). A page of nearly one gray
+// level gives 1 when it is light (no ink) and 255 when it is dark.
+int InkThreshold(const cv::Mat& gray, const SkeletonOptions& options);
+
 namespace internal {
 
 // Zhang-Suen thinning of `mask` (CV_8UC1, non-zero = foreground), 255 on the

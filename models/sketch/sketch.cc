@@ -96,31 +96,12 @@ Status SketchOptions::Check() const {
   PARSIMONY_RETURN_IF_ERROR(energy.Check());
   PARSIMONY_RETURN_IF_ERROR(finalize.Check());
   PARSIMONY_RETURN_IF_ERROR(prune.Check());
+  PARSIMONY_RETURN_IF_ERROR(ExploreOptions::Check());
   std::ostringstream err;
   if (!(split.max_rms_px > 0)) {
     err << "SplitOptions.max_rms_px = " << split.max_rms_px << " must be > 0";
   } else if (split.min_pixels < 3) {
     err << "SplitOptions.min_pixels = " << split.min_pixels << " must be >= 3";
-  } else if (!(initial_temperature > 0)) {
-    err << "SketchOptions.initial_temperature = " << initial_temperature << " must be > 0";
-  } else if (!(final_temperature > 0 && final_temperature < initial_temperature)) {
-    err << "SketchOptions.final_temperature = " << final_temperature
-        << " must be in (0, initial_temperature)";
-  } else if (!(cooling_base > 0 && cooling_base < 1)) {
-    err << "SketchOptions.cooling_base = " << cooling_base << " must be in (0, 1)";
-  } else if (num_chains < 1) {
-    err << "SketchOptions.num_chains = " << num_chains << " must be >= 1";
-  } else if (!(hottest_ratio >= 1)) {
-    err << "SketchOptions.hottest_ratio = " << hottest_ratio << " must be >= 1";
-  } else if (!(target_swap_acceptance > 0 && target_swap_acceptance < 1)) {
-    err << "SketchOptions.target_swap_acceptance = " << target_swap_acceptance
-        << " must be in (0, 1)";
-  } else if (proposals_per_round < 1) {
-    err << "SketchOptions.proposals_per_round = " << proposals_per_round << " must be >= 1";
-  } else if (max_proposals < -1) {
-    err << "SketchOptions.max_proposals = " << max_proposals << " must be -1 or >= 0";
-  } else if (!(max_seconds == -1 || max_seconds > 0)) {
-    err << "SketchOptions.max_seconds = " << max_seconds << " must be -1 (none) or > 0";
   } else {
     return Status::Ok();
   }
@@ -135,19 +116,39 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
   if (gray.empty() || gray.type() != CV_8UC1) {
     return InvalidArgument("the sketch model needs a non-empty 8-bit gray image");
   }
+  // Stage 1: skeleton.
+  const auto t0 = std::chrono::steady_clock::now();
+  StatusOr<Skeleton> skeleton = ExtractSkeleton(gray, options.skeleton);
+  if (!skeleton.ok()) return skeleton.status();
+  const double skeleton_seconds = Seconds(t0);
+  StatusOr<SketchResult> result =
+      VectorizeSkeleton(gray, *skeleton, options, constraints, {}, executor, callback);
+  if (result.ok()) result->skeleton_seconds = skeleton_seconds;
+  return result;
+}
+
+StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& skeleton,
+                                         const SketchOptions& options,
+                                         const SketchConstraints& constraints,
+                                         const std::vector<cv::Rect>& regions,
+                                         ParallelExecutor& executor,
+                                         const TemperingCallback& callback) {
+  PARSIMONY_RETURN_IF_ERROR(options.Check());
+  if (gray.empty() || gray.type() != CV_8UC1) {
+    return InvalidArgument("the sketch model needs a non-empty 8-bit gray image");
+  }
+  if (regions.size() > 1 && !constraints.empty()) {
+    return InvalidArgument(
+        "constraints name the segments of one exploration, not of one split by region (tiles): "
+        "raise --tile above the image's size to use them");
+  }
   SketchResult result;
   result.width = gray.cols;
   result.height = gray.rows;
 
-  // Stage 1: skeleton.
-  auto t0 = std::chrono::steady_clock::now();
-  StatusOr<Skeleton> skeleton = ExtractSkeleton(gray, options.skeleton);
-  if (!skeleton.ok()) return skeleton.status();
-  result.skeleton_seconds = Seconds(t0);
-
   // Stage 2 and 3: graph, recursive splitting, initial fits.
-  t0 = std::chrono::steady_clock::now();
-  TopoGraph graph = BuildGraph(skeleton->skeleton, skeleton->thickness);
+  auto t0 = std::chrono::steady_clock::now();
+  TopoGraph graph = BuildGraph(skeleton.skeleton, skeleton.thickness);
   PruneSpurs(options.prune, &graph);
   RefineChainsToInk(gray, &graph);
   std::vector<double> thickness;
@@ -222,32 +223,22 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
 
   // Stage 4: exploration, as parallel tempering of the hypergraph chain.
   t0 = std::chrono::steady_clock::now();
-  TemperingOptions pt;
-  pt.num_replicas = options.num_chains;
-  pt.min_temperature = options.initial_temperature;
-  pt.max_temperature = options.initial_temperature *
-                       (options.num_chains > 1 ? options.hottest_ratio : 1.0);
-  pt.proposals_per_round = options.proposals_per_round;
-  // Energies here are sums over hundreds of curves, so a fixed ladder is
-  // either too wide (no swap is ever accepted) or wasted: adapt it.
-  pt.adapt_ladder = options.num_chains > 1;
-  pt.adaptation_halflife_rounds = 50;
-  pt.target_swap_acceptance = options.target_swap_acceptance;
-  pt.cooling.schedule = CoolingOptions::Schedule::kGeometric;
-  pt.cooling.rate = std::pow(options.cooling_base, 1.0 / std::max(1, result.num_nodes));
-  pt.cooling.final_temperature = options.final_temperature;
-  pt.stop.max_proposals = options.max_proposals;
-  pt.stop.max_wall_seconds = options.max_seconds;
-  pt.cool_by_wall_time = options.max_seconds > 0;
-  pt.seed = options.seed;
-  pt.image_id = options.image_id;
-  std::vector<HypergraphModel> replicas(options.num_chains, HypergraphModel(problem, initial));
-  auto run = RunTempering(replicas, pt, executor, callback);
+  Exploration run =
+      regions.size() > 1
+          ? ExploreByRegion(graph, regions, options.energy, max_thickness, options, executor,
+                            callback)
+          : Explore(problem, initial, options, executor, callback);
   result.summary = run.summary;
+  result.num_regions = run.num_regions;
+  result.seam_hyperedges = run.seam_hyperedges;
   result.explore_seconds = Seconds(t0);
+  if (regions.size() > 1) {
+    result.summary.initial_energy = HypergraphModel(problem, initial).Energy();
+  }
 
   HypergraphModel best(problem, run.best_state);
   result.energy = best.Energy();
+  if (regions.size() > 1) result.summary.best_energy = result.energy;
   result.terms = best.EnergyTerms();
   result.num_hyperedges = best.num_hyperedges();
 
@@ -255,7 +246,7 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
   t0 = std::chrono::steady_clock::now();
   result.curves = FinalizeCurves(graph, run.best_state, problem->frozen_edge,
                                  result.initial_segments, max_thickness, options.finalize);
-  if (options.finalize.ends_to_ink) FitFreeEndsToInk(gray, skeleton->ink, &result.curves);
+  if (options.finalize.ends_to_ink) FitFreeEndsToInk(gray, skeleton.ink, &result.curves);
   result.finalize_seconds = Seconds(t0);
   return result;
 }

@@ -24,6 +24,7 @@
 #include "engine/status.h"
 #include "engine/summary.h"
 #include "engine/tempering.h"
+#include "models/sketch/explore.h"
 #include "models/sketch/finalize.h"
 #include "models/sketch/fit.h"
 #include "models/sketch/hypergraph.h"
@@ -32,35 +33,13 @@
 
 namespace parsimony::models::sketch {
 
-struct SketchOptions {
+// The exploration's options (explore.h) and those of the other stages.
+struct SketchOptions : ExploreOptions {
   SkeletonOptions skeleton;
   PruneOptions prune;
   SplitOptions split;
   EnergyOptions energy;
   FinalizeOptions finalize;
-  // Relaxation (4.2.2): T from initial_temperature, multiplied per proposal
-  // by C = cooling_base^(1 / |V|), until final_temperature. 0 < base < 1.
-  double initial_temperature = 1.0;
-  double final_temperature = 1e-3;
-  double cooling_base = 0.999;
-  // Replicas of parallel tempering (1: the thesis' single chain); >= 1.
-  int num_chains = 1;
-  // Hottest replica's temperature as a multiple of the coldest's; >= 1.
-  double hottest_ratio = 1.5;
-  // The ladder adapts toward this swap acceptance between neighbours, in
-  // (0, 1). High: close temperatures, so every replica anneals almost
-  // fully and the best of K is kept; low: hot replicas that explore.
-  double target_swap_acceptance = 0.7;
-  // Proposals of each replica between replica exchanges; >= 1.
-  int proposals_per_round = 10000;
-  // Optional budgets (-1: none): total proposals; wall seconds of the
-  // exploration, over which the temperature then falls from
-  // initial_temperature to final_temperature (so a budgeted run still
-  // anneals completely; its result depends on the machine's speed).
-  int64_t max_proposals = -1;
-  double max_seconds = -1;
-  uint64_t seed = 1;
-  uint64_t image_id = 0;
 
   Status Check() const;
 };
@@ -90,6 +69,10 @@ struct SketchResult {
   HypergraphModel::Terms terms;
   RunSummary summary;
   std::vector<std::string> warnings;
+  // The exploration's regions (1: one chain) and the hyperedges its seam
+  // pass started from.
+  int num_regions = 1;
+  int seam_hyperedges = 0;
   double skeleton_seconds = 0, graph_seconds = 0, explore_seconds = 0,
          finalize_seconds = 0;
 };
@@ -101,6 +84,18 @@ StatusOr<SketchResult> VectorizeSketch(const cv::Mat& gray, const SketchOptions&
                                        const SketchConstraints& constraints,
                                        ParallelExecutor& executor,
                                        const TemperingCallback& callback = {});
+
+// Stages 2-5 from a skeleton made elsewhere (a large scan's, in tiles:
+// scheduler/sketch_tiled.h); `skeleton` needs its ink, skeleton and
+// thickness (not its regions). With two or more `regions` (rectangles that
+// partition the image) the exploration is split by region (explore.h);
+// user constraints are then refused.
+StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& skeleton,
+                                         const SketchOptions& options,
+                                         const SketchConstraints& constraints,
+                                         const std::vector<cv::Rect>& regions,
+                                         ParallelExecutor& executor,
+                                         const TemperingCallback& callback = {});
 
 }  // namespace parsimony::models::sketch
 

@@ -51,3 +51,6 @@ parsimony_add_test(NAME report_test SOURCE report_test.cc LABEL integration
                    LIBS parsimony_cli nlohmann_json::nlohmann_json)
 target_compile_definitions(report_test PRIVATE PARSIMONY_CHROMIUM="${CHROMIUM}")
 add_dependencies(report_test parsimony)
+# Tiled sketch: tiled against untiled on generated drawings, any thread count.
+parsimony_add_test(NAME sketch_tiles_test SOURCE sketch_tiles_test.cc LABEL quality TIMEOUT 600
+                   LIBS parsimony_cli)

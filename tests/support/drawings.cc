@@ -150,7 +150,7 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
   const double diag = std::hypot(o.width, o.height);
   int attempts = 0;
   std::vector<int> host_of_piece;  // chain id of each piece
-  while (d.num_chains < o.num_curves && attempts < 4000) {
+  while (d.num_chains < o.num_curves && attempts < std::max(4000, 40 * o.num_curves)) {
     ++attempts;
     Vec2 a = random_point();
     int host = -1;
@@ -165,7 +165,9 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
     // each turning away from the last.
     const int pieces = 1 + static_cast<int>(rng.UniformInt(uint64_t(std::max(1, o.max_pieces))));
     double angle = rng.Uniform(0, 2 * M_PI);
-    const double len = rng.Uniform(0.2, 0.45) * diag / pieces;
+    const double len = (o.max_length_px > 0 ? rng.Uniform(0.45, 1.0) * o.max_length_px
+                                             : rng.Uniform(0.2, 0.45) * diag) /
+                       pieces;
     std::vector<Bezier> chain;
     Vec2 start = a, lead = Vec2::Zero();
     bool placed = true;

@@ -40,6 +40,10 @@ struct DrawingOptions {
   double stroke_jitter = 1.5;
   // Distance of curve ends from the image border, pixels.
   double margin = 24;
+  // Longest chord of a curve in px, drawn in [0.45, 1] of it (0: 0.2-0.45
+  // of the image diagonal). A page of many small drawings, as a large scan
+  // holds, needs a length independent of the page size.
+  double max_length_px = 0;
   // Curves closer than this (px, plus the thickness) must cross at a clear
   // angle; free ends stay this far from other curves. 0 disables the
   // rejection sampling (any placement).

@@ -16,7 +16,7 @@ int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr,
                  "usage: %s OUT.png [--size N] [--curves N] [--thickness PX] [--thickness-end PX] "
-                 "[--pressure P] [--strokes N] "
+                 "[--pressure P] [--strokes N] [--length PX] "
                  "[--seed S] [--truth TRUTH.svg] [--pbm OUT.pbm]\n",
                  argv[0]);
     return 2;
@@ -44,6 +44,8 @@ int main(int argc, char** argv) {
       o.separation_px = std::atof(v);
     } else if (flag == "--jitter") {
       o.stroke_jitter = std::atof(v);
+    } else if (flag == "--length") {
+      o.max_length_px = std::atof(v);
     } else if (flag == "--seed") {
       o.seed = std::strtoull(v, nullptr, 10);
     } else if (flag == "--truth") {
