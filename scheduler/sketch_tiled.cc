@@ -39,18 +39,28 @@ StatusOr<sk::SketchResult> VectorizeSketchTiled(const cv::Mat& gray,
   page.ink = cv::Mat::zeros(gray.size(), CV_8UC1);
   page.skeleton = cv::Mat::zeros(gray.size(), CV_8UC1);
   page.thickness = cv::Mat::zeros(gray.size(), CV_32FC1);
-  // Cores partition the page, so tiles write disjoint pixels.
-  StatusOr<std::vector<bool>> done = RunTiles<bool>(
-      tiles, executor, [&](const Tile& tile) -> StatusOr<bool> {
+  // Cores partition the page, so tiles write disjoint pixels; a tile keeps
+  // the dots centred in its core (a line cut by the padding's edge leaves a
+  // blob there, which lies in the overlap).
+  StatusOr<std::vector<std::vector<sk::InkDot>>> dots = RunTiles<std::vector<sk::InkDot>>(
+      tiles, executor, [&](const Tile& tile) -> StatusOr<std::vector<sk::InkDot>> {
         StatusOr<sk::Skeleton> s = sk::ExtractSkeleton(gray(tile.padded), skeleton_options);
         if (!s.ok()) return s.status();
         const cv::Rect core(tile.core.tl() - tile.padded.tl(), tile.core.size());
         s->ink(core).copyTo(page.ink(tile.core));
         s->skeleton(core).copyTo(page.skeleton(tile.core));
         s->thickness(core).copyTo(page.thickness(tile.core));
-        return true;
+        std::vector<sk::InkDot> kept;
+        const Vec2 offset(tile.padded.x, tile.padded.y);
+        for (sk::InkDot dot : s->dots) {
+          dot.centre += offset;
+          const cv::Point p(static_cast<int>(dot.centre.x()), static_cast<int>(dot.centre.y()));
+          if (tile.core.contains(p)) kept.push_back(dot);
+        }
+        return kept;
       });
-  if (!done.ok()) return done.status();
+  if (!dots.ok()) return dots.status();
+  for (auto& tile_dots : *dots) page.dots.insert(page.dots.end(), tile_dots.begin(), tile_dots.end());
   const double skeleton_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 

@@ -23,10 +23,15 @@ namespace parsimony::scheduler {
 struct TiledSketchOptions {
   models::sketch::SketchOptions sketch;
   // The default core is 2048 px (4 MP: drawings up to that size run as one
-  // tile, as before tiles existed); the overlap must hold the context that
-  // a skeleton near a core's border depends on: the widest line and the
-  // trapped ball's reach.
-  TileOptions tiles{2048, 64};
+  // tile, as before tiles existed). The overlap holds the context a
+  // skeleton near a core's border depends on, which is more than the
+  // widest line: whether the paper on the two sides of a line is one region
+  // (it closes around a line's end) changes how its junctions are
+  // skeletonized. On a 9 px drawing in 450 px tiles, the tiled run's mean
+  // distance to the true curves was 0.052 px above the untiled run's at a
+  // 64 px overlap, 0.034-0.056 at 128 (two chain counts), 0.034 at 192 and
+  // 0.012 at 200: a few regions decide it, case by case.
+  TileOptions tiles{2048, 192};
 
   Status Check() const;
 };

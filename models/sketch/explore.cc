@@ -1,6 +1,7 @@
 #include "models/sketch/explore.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <mutex>
@@ -161,8 +162,8 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
   }
 
   std::mutex callback_mutex;
-  // One slot per region, and the seam pass's last.
-  std::vector<int64_t> region_proposals(region_edges.size() + 1, 0);
+  // One slot per region, then one per seam group.
+  std::vector<int64_t> region_proposals(2 * region_edges.size(), 0);
   int64_t total_proposals = 0;
   auto region_callback = [&](int r) -> TemperingCallback {
     if (!callback) return {};
@@ -240,32 +241,71 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
     }
     for (size_t i = 0; i < state.size(); ++i) in_seam[i] = in_seam[i] || touches(state[i], nodes);
   }
-  std::vector<HyperEdge> kept, seam;
+  // The seam hyperedges fall into components (sharing no node), which are
+  // independent chains: bundled into as many groups as there are regions,
+  // largest first onto the lightest group (so the grouping depends on the
+  // drawing only), they run concurrently. One chain for all of them took
+  // 40 % of a 2 MP drawing's exploration in 2 x 2 tiles.
+  std::vector<int> parent(num_nodes);
+  for (int v = 0; v < num_nodes; ++v) parent[v] = v;
+  auto find = [&](int v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  std::vector<size_t> seam_ids;
   for (size_t i = 0; i < state.size(); ++i) {
-    (in_seam[i] ? seam : kept).push_back(std::move(state[i]));
+    if (!in_seam[i]) continue;
+    seam_ids.push_back(i);
+    const int root = find(graph.edges[state[i].edges[0].edge].from);
+    for (const OrientedEdge& oe : state[i].edges) {
+      for (int v : {graph.edges[oe.edge].from, graph.edges[oe.edge].to}) parent[find(v)] = root;
+    }
   }
-  out.seam_hyperedges = static_cast<int>(seam.size());
-  if (!seam.empty()) {
+  std::map<int, std::vector<size_t>> components;  // by root node: the drawing's order
+  for (size_t i : seam_ids) {
+    components[find(graph.edges[state[i].edges[0].edge].from)].push_back(i);
+  }
+  std::vector<std::vector<size_t>> by_size;
+  for (auto& [root, members] : components) by_size.push_back(std::move(members));
+  std::stable_sort(by_size.begin(), by_size.end(),
+                   [](const auto& a, const auto& b) { return a.size() > b.size(); });
+  const int num_groups = std::min<int>(num_regions, static_cast<int>(by_size.size()));
+  std::vector<std::vector<HyperEdge>> groups(num_groups);
+  for (auto& members : by_size) {
+    auto lightest = std::min_element(groups.begin(), groups.end(),
+                                     [](const auto& a, const auto& b) { return a.size() < b.size(); });
+    for (size_t i : members) lightest->push_back(state[i]);
+  }
+  out.seam_hyperedges = static_cast<int>(seam_ids.size());
+  std::vector<HyperEdge> kept;
+  for (size_t i = 0; i < state.size(); ++i) {
+    if (!in_seam[i]) kept.push_back(std::move(state[i]));
+  }
+  std::vector<Exploration> passes(num_groups);
+  const auto seam_start = std::chrono::steady_clock::now();
+  executor.ParallelFor(num_groups, [&](int g) {
+    std::vector<HyperEdge>& seam = groups[g];
     std::vector<int> edges;
-    std::vector<int> local(num_edges, -1);
-    for (const HyperEdge& h : seam) {
-      for (const OrientedEdge& oe : h.edges) {
-        if (local[oe.edge] < 0) {
-          local[oe.edge] = static_cast<int>(edges.size());
-          edges.push_back(oe.edge);
-        }
+    std::map<int, int> local;
+    for (HyperEdge& h : seam) {
+      for (OrientedEdge& oe : h.edges) {
+        auto [it, added] = local.emplace(oe.edge, static_cast<int>(edges.size()));
+        if (added) edges.push_back(oe.edge);
+        oe.edge = it->second;
       }
     }
     const TopoGraph sub = SubGraph(graph, edges);
     auto problem = MakeProblem(sub, energy, {}, max_thickness_px);
-    for (HyperEdge& h : seam) {
-      for (OrientedEdge& oe : h.edges) oe.edge = local[oe.edge];
-    }
-    Exploration pass =
-        Run(problem, seam, options, options.seam_start * options.initial_temperature,
-            kSeamTileId, executor, region_callback(static_cast<int>(region_edges.size())));
+    SerialExecutor serial;
+    passes[g] = Run(problem, seam, options, options.seam_start * options.initial_temperature,
+                    kSeamTileId + g, serial, region_callback(num_regions + g));
+    passes[g].best_state = ToGlobal(std::move(passes[g].best_state), edges);
+  });
+  out.seam_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - seam_start).count();
+  for (Exploration& pass : passes) {
     AddSummary(pass.summary, &out.summary);
-    for (HyperEdge& h : ToGlobal(std::move(pass.best_state), edges)) kept.push_back(std::move(h));
+    for (HyperEdge& h : pass.best_state) kept.push_back(std::move(h));
   }
   out.best_state = std::move(kept);
   return out;

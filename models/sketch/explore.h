@@ -65,6 +65,7 @@ struct Exploration {
   RunSummary summary;  // totals over every region and the seam pass
   int num_regions = 1;
   int seam_hyperedges = 0;  // hyperedges the seam pass started from
+  double seam_seconds = 0;
 };
 
 // One chain (with options.num_chains replicas on `executor`) over the whole

@@ -89,6 +89,13 @@ HypergraphModel::HypergraphModel(std::shared_ptr<const HypergraphProblem> proble
   Restore(initial);
 }
 
+DotEnergy DotEnergyOf(double area_px, const EnergyOptions& energy) {
+  DotEnergy e;
+  e.keep = energy.lambda * (1 + energy.mu);
+  e.drop = (1 - energy.lambda) * area_px / M_PI;
+  return e;
+}
+
 double HypergraphModel::HyperedgeEnergy(const std::array<double, 4>& mse,
                                         int degree) const {
   const EnergyOptions& o = problem_->energy;

@@ -46,6 +46,18 @@ struct EnergyOptions {
   Status Check() const;
 };
 
+// A dot (skeleton.h, InkDot) as one more term of U: kept, it is a curve of
+// degree 1 fitted exactly, (1 - λ)·0 + λ(1 + µ); left out, its ink is
+// unexplained, and the fidelity it loses is its squared radius (the
+// distance from its centre to the paper, r = sqrt(area / π)): (1 - λ) r².
+// So λ says what is noise: at the defaults (λ 0.6, µ 0.2) a blob is kept
+// above r = 1.34 px (a dot 3 px across), at λ 0.9 above 3.3 px.
+struct DotEnergy {
+  double keep = 0, drop = 0;
+  bool kept() const { return keep < drop; }
+};
+DotEnergy DotEnergyOf(double area_px, const EnergyOptions& energy);
+
 // User constraints on initial segments (edge ids of the split graph).
 struct Constraints {
   // Each group must end up inside one hyperedge (with the edges on the

@@ -841,6 +841,61 @@ void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper, const TrappedBalls&
   }
 }
 
+// Dots: ink components that kept at most two skeleton pixels (a disc thins
+// to one or two), which the graph would drop as isolated pixels or make a
+// one-step edge of. Their shape from the ink's second moments: a segment of
+// length L and width w has variances L²/12 and w²/12 along and across, so
+// the centerline of a capsule-shaped dot is sqrt(12 var_along) -
+// sqrt(12 var_across) long.
+std::vector<InkDot> TakeDots(const cv::Mat& ink, cv::Mat* skeleton) {
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(ink, labels, stats, centroids, 8, CV_32S);
+  std::vector<int> skeleton_pixels(n, 0);
+  for (int y = 0; y < ink.rows; ++y) {
+    const uint8_t* s = skeleton->ptr<uint8_t>(y);
+    const int* l = labels.ptr<int>(y);
+    for (int x = 0; x < ink.cols; ++x) {
+      if (s[x] && l[x] > 0) ++skeleton_pixels[l[x]];
+    }
+  }
+  std::vector<InkDot> dots;
+  for (int c = 1; c < n; ++c) {
+    if (skeleton_pixels[c] > 2) continue;
+    const cv::Rect box(stats.at<int>(c, cv::CC_STAT_LEFT), stats.at<int>(c, cv::CC_STAT_TOP),
+                       stats.at<int>(c, cv::CC_STAT_WIDTH), stats.at<int>(c, cv::CC_STAT_HEIGHT));
+    double sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0, count = 0;
+    for (int y = box.y; y < box.y + box.height; ++y) {
+      const int* l = labels.ptr<int>(y);
+      uint8_t* s = skeleton->ptr<uint8_t>(y);
+      for (int x = box.x; x < box.x + box.width; ++x) {
+        if (l[x] != c) continue;
+        s[x] = 0;
+        const double px = x + 0.5, py = y + 0.5;
+        sx += px;
+        sy += py;
+        sxx += px * px;
+        syy += py * py;
+        sxy += px * py;
+        ++count;
+      }
+    }
+    InkDot dot;
+    dot.area_px = count;
+    dot.centre = Vec2(sx / count, sy / count);
+    const double vxx = sxx / count - dot.centre.x() * dot.centre.x();
+    const double vyy = syy / count - dot.centre.y() * dot.centre.y();
+    const double vxy = sxy / count - dot.centre.x() * dot.centre.y();
+    const double mean = 0.5 * (vxx + vyy);
+    const double root = std::sqrt(std::max(0.0, 0.25 * (vxx - vyy) * (vxx - vyy) + vxy * vxy));
+    const double along = mean + root, across = std::max(0.0, mean - root);
+    const double angle = 0.5 * std::atan2(2 * vxy, vxx - vyy);
+    dot.axis = Vec2(std::cos(angle), std::sin(angle));
+    dot.half_length = 0.5 * std::max(0.0, std::sqrt(12 * along) - std::sqrt(12 * across));
+    dots.push_back(dot);
+  }
+  return dots;
+}
+
 StatusOr<Skeleton> Extract(const cv::Mat& gray, const SkeletonOptions& options) {
   Skeleton out;
   out.ink = Binarize(gray, options.threshold);
@@ -877,6 +932,7 @@ StatusOr<Skeleton> Extract(const cv::Mat& gray, const SkeletonOptions& options) 
   grid.PruneSpurs(out.thickness);
   grid.RemoveRedundantPixels();
   out.skeleton = grid.ToMat();
+  out.dots = TakeDots(out.ink, &out.skeleton);
   out.thickness.setTo(0, out.skeleton == 0);
   return out;
 }

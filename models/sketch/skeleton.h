@@ -12,6 +12,9 @@
 
 #include <opencv2/core.hpp>
 
+#include <vector>
+
+#include "engine/geometry.h"
 #include "engine/status.h"
 
 namespace parsimony::models::sketch {
@@ -31,6 +34,17 @@ struct SkeletonOptions {
   bool open_curves = true;
 
   Status Check() const;
+};
+
+// An ink blob that thinning reduces to a point or two (a dot, a full stop,
+// a pupil filled in): no line of the skeleton stands for it, so it is kept
+// apart, and the energy decides whether it is a curve (hypergraph.h,
+// DotEnergy).
+struct InkDot {
+  Vec2 centre;             // the ink's centroid (pixel centres at +0.5)
+  Vec2 axis{1, 0};         // unit direction of its longest extent
+  double half_length = 0;  // half the centerline of an elongated dot (0: round)
+  double area_px = 0;      // its ink pixels
 };
 
 struct Skeleton {
@@ -56,6 +70,9 @@ struct Skeleton {
   // the estimate does not depend on the line's direction. On open curves,
   // steps are the distance to the nearest paper reached by the ball.
   cv::Mat thickness;
+  // Ink components (8-connected) with at most two skeleton pixels, which
+  // are taken off the skeleton; in raster order of their first pixel.
+  std::vector<InkDot> dots;
 };
 
 // `gray` is CV_8UC1 (paper light, ink dark), any size, ROIs allowed. A page

@@ -89,6 +89,28 @@ Status CheckSegment(int id, int num_edges, const char* kind) {
   return Status::Ok();
 }
 
+// Dots the energy keeps (DotEnergyOf) become curves of degree 1 along
+// their longest extent (of length 0 for a round one: drawn with a round
+// cap, a disc); each adds its term to the energy either way.
+void AddDots(const std::vector<InkDot>& dots, const EnergyOptions& energy,
+             std::vector<FinalCurve>* curves, SketchResult* result) {
+  for (const InkDot& dot : dots) {
+    const DotEnergy e = DotEnergyOf(dot.area_px, energy);
+    result->energy += std::min(e.keep, e.drop);
+    if (!e.kept()) {
+      result->terms.fidelity += dot.area_px / M_PI;
+      continue;
+    }
+    result->terms.simplicity += 1 + energy.mu;
+    FinalCurve c;
+    const Vec2 half = dot.half_length * dot.axis;
+    c.curve = Bezier({dot.centre - half, dot.centre + half});
+    c.free_start = c.free_end = true;
+    curves->push_back(std::move(c));
+    ++result->num_dots;
+  }
+}
+
 }  // namespace
 
 Status SketchOptions::Check() const {
@@ -156,7 +178,10 @@ StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& sk
     thickness.insert(thickness.end(), e.pixels.thickness.begin(), e.pixels.thickness.end());
   }
   if (graph.edges.empty()) {
-    result.warnings.push_back("the drawing has no lines (blank page?): the output is empty");
+    AddDots(skeleton.dots, options.energy, &result.curves, &result);
+    if (result.curves.empty()) {
+      result.warnings.push_back("the drawing has no lines (blank page?): the output is empty");
+    }
     result.summary.termination = Termination::kConverged;
     result.summary.message = "nothing to vectorize";
     return result;
@@ -231,6 +256,7 @@ StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& sk
   result.summary = run.summary;
   result.num_regions = run.num_regions;
   result.seam_hyperedges = run.seam_hyperedges;
+  result.seam_seconds = run.seam_seconds;
   result.explore_seconds = Seconds(t0);
   if (regions.size() > 1) {
     result.summary.initial_energy = HypergraphModel(problem, initial).Energy();
@@ -247,6 +273,7 @@ StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& sk
   result.curves = FinalizeCurves(graph, run.best_state, problem->frozen_edge,
                                  result.initial_segments, max_thickness, options.finalize);
   if (options.finalize.ends_to_ink) FitFreeEndsToInk(gray, skeleton.ink, &result.curves);
+  AddDots(skeleton.dots, options.energy, &result.curves, &result);
   result.finalize_seconds = Seconds(t0);
   return result;
 }

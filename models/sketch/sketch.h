@@ -65,6 +65,7 @@ struct SketchResult {
   int num_nodes = 0;
   int num_edges = 0;
   int num_hyperedges = 0;
+  int num_dots = 0;  // of `curves`: dots kept (skeleton.h, InkDot)
   double energy = 0;
   HypergraphModel::Terms terms;
   RunSummary summary;
@@ -73,6 +74,7 @@ struct SketchResult {
   // pass started from.
   int num_regions = 1;
   int seam_hyperedges = 0;
+  double seam_seconds = 0;  // of explore_seconds
   double skeleton_seconds = 0, graph_seconds = 0, explore_seconds = 0,
          finalize_seconds = 0;
 };

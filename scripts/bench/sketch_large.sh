@@ -20,9 +20,11 @@ field() { python3 -c "import json,sys;r=json.load(open(sys.argv[1]))['result'];p
 
 # Many short curves of three pieces (a page of small drawings), 3 px wide.
 $GEN "$OUT/page.png" --size 8000 --curves 4000 --length 600 --pieces 3 --separation 4 \
-  --thickness 3 --seed 7 | head -1
+  --thickness 3 --seed 7 > "$OUT/page.gen.txt"
+head -1 "$OUT/page.gen.txt"
 $GEN "$OUT/d2.png" --size 1414 --curves 125 --length 600 --pieces 3 --separation 4 \
-  --thickness 3 --seed 3 | head -1
+  --thickness 3 --seed 3 > "$OUT/d2.gen.txt"
+head -1 "$OUT/d2.gen.txt"
 
 echo "| run | threads | wall | peak RSS | initial segments | curves | control points | energy |"
 echo "| --- | --- | --- | --- | --- | --- | --- | --- |"

@@ -30,11 +30,12 @@ struct SketchRun {
   int seam_hyperedges = 0;
 };
 
+// As `parsimony sketch` runs on this 2-core machine: two replicas in one
+// tile, one chain a tile in tiles.
 SketchRun Vectorize(const Drawing& d, int tile_px, int threads) {
   TiledSketchOptions o;
-  o.sketch.num_chains = 2;
+  o.sketch.num_chains = d.image.cols > tile_px || d.image.rows > tile_px ? 1 : 2;
   o.tiles.tile_px = tile_px;
-  o.tiles.overlap_px = std::min(64, tile_px / 2);
   OpenMpExecutor executor(threads);
   auto result = VectorizeSketchTiled(d.image, o, {}, executor);
   EXPECT_TRUE(result.ok()) << result.status().ToString();
@@ -123,6 +124,7 @@ TEST(TiledSketchTest, ConstraintsAskForOneTile) {
   const Drawing d = GenerateDrawing(o);
   TiledSketchOptions options;
   options.tiles.tile_px = 256;
+  options.tiles.overlap_px = 64;
   sk::SketchConstraints constraints;
   constraints.freeze = {0};
   SerialExecutor executor;

@@ -244,6 +244,23 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
     ++d.num_chains;
     d.junctions.insert(d.junctions.end(), found.begin(), found.end());
   }
+  for (int attempt = 0; static_cast<int>(d.dots.size()) < o.num_dots && attempt < 100 * o.num_dots;
+       ++attempt) {
+    const Drawing::Dot dot{random_point(), rng.Uniform(o.dot_min_px, o.dot_max_px)};
+    double dist = 0;
+    const double clear = 0.5 * dot.diameter_px + sep;
+    if (grid.Nearest(dot.centre, clear, -1, &dist)) continue;
+    bool apart = true;
+    for (const auto& other : d.dots) {
+      apart = apart && (other.centre - dot.centre).norm() > clear + 0.5 * other.diameter_px;
+    }
+    if (apart) d.dots.push_back(dot);
+  }
+  for (const auto& dot : d.dots) {
+    // A disc through the variable-width brush: anti-aliased like the strokes.
+    DrawVariableCurve(Bezier({dot.centre, dot.centre}), [&](double) { return dot.diameter_px; },
+                      cv::Scalar(0), &d.image);
+  }
   for (const Bezier& curve : d.curves) {
     int strokes = o.strokes_per_curve;
     if (o.min_strokes_per_curve > 0 && o.strokes_per_curve > o.min_strokes_per_curve) {

@@ -44,6 +44,11 @@ struct DrawingOptions {
   // of the image diagonal). A page of many small drawings, as a large scan
   // holds, needs a length independent of the page size.
   double max_length_px = 0;
+  // Filled dots (an i's dot, a full stop, a pupil) of diameters drawn in
+  // [dot_min_px, dot_max_px], placed clear of the curves and of each other
+  // (by `separation_px` plus the thickness). 0: none.
+  int num_dots = 0;
+  double dot_min_px = 3, dot_max_px = 10;
   // Curves closer than this (px, plus the thickness) must cross at a clear
   // angle; free ends stay this far from other curves. 0 disables the
   // rejection sampling (any placement).
@@ -61,6 +66,11 @@ struct Drawing {
   std::vector<Bezier> curves;    // the true centerlines: every piece
   int num_chains = 0;            // curves as drawn (chains of pieces)
   std::vector<Junction> junctions;
+  struct Dot {
+    Vec2 centre;
+    double diameter_px = 0;
+  };
+  std::vector<Dot> dots;
 };
 
 Drawing GenerateDrawing(const DrawingOptions& options);

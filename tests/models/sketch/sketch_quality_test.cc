@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/rng.h"
 #include "models/sketch/sketch.h"
 #include "tests/support/drawings.h"
 
@@ -313,6 +314,85 @@ TEST(SketchQualityTest, SmallLoopsAreKept) {
     kept += here;
   }
   EXPECT_GE(kept, 21) << "of " << loops;
+}
+
+// Issue 12: dots are kept as curves unless λ says they are noise. Dots 3-10
+// px across among 3 px curves, and specks of 1-2 pixels (dust): a dot is
+// kept when an output curve lies within its radius (both ends); a speck
+// must get none within 3 px. At λ 0.95 the energy drops dots under about
+// 9.5 px across (DotEnergyOf). The lines keep their accuracy.
+TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
+  int dots = 0, kept = 0, specks = 0, speck_curves = 0, kept_at_095 = 0, small = 0;
+  for (uint64_t seed : {31, 32, 33}) {
+    DrawingOptions o = Base(seed);
+    o.thickness = 2 + seed % 3;
+    o.num_dots = 10;
+    o.dot_min_px = 3;
+    o.dot_max_px = 10;
+    Drawing d = GenerateDrawing(o);
+    Rng rng(seed);
+    std::vector<Vec2> speck_at;
+    while (speck_at.size() < 6) {
+      const int x = 30 + static_cast<int>(rng.UniformInt(uint64_t(450)));
+      const int y = 30 + static_cast<int>(rng.UniformInt(uint64_t(450)));
+      // Clear of every line and dot by 6 px.
+      cv::Mat around = d.image(cv::Rect(x - 6, y - 6, 14, 13));
+      double lo = 0;
+      cv::minMaxLoc(around, &lo);
+      if (lo < 250) continue;
+      d.image.at<uint8_t>(y, x) = 0;
+      if (speck_at.size() % 2) d.image.at<uint8_t>(y, x + 1) = 0;
+      speck_at.push_back(Vec2(x + 0.5 + 0.5 * (speck_at.size() % 2), y + 0.5));
+    }
+    for (double lambda : {0.6, 0.95}) {
+      SketchOptions options;
+      options.energy.lambda = lambda;
+      SerialExecutor executor;
+      auto result = VectorizeSketch(d.image, options, SketchConstraints(), executor);
+      ASSERT_TRUE(result.ok()) << result.status().ToString();
+      std::vector<Bezier> lines;
+      for (const auto& c : result->curves) {
+        if (c.segments.size()) lines.push_back(c.curve);
+      }
+      for (const auto& dot : d.dots) {
+        bool found = false;
+        for (const auto& c : result->curves) {
+          const double r = std::max(1.5, 0.5 * dot.diameter_px);
+          found = found || ((c.curve.front() - dot.centre).norm() <= r &&
+                            (c.curve.back() - dot.centre).norm() <= r);
+        }
+        if (lambda == 0.6) {
+          ++dots;
+          kept += found;
+        } else if (dot.diameter_px < 9) {
+          ++small;
+          kept_at_095 += found;
+        }
+      }
+      if (lambda == 0.6) {
+        for (const Vec2& p : speck_at) {
+          ++specks;
+          for (const auto& c : result->curves) {
+            if ((c.curve.front() - p).norm() < 3 || (c.curve.back() - p).norm() < 3) {
+              ++speck_curves;
+              break;
+            }
+          }
+        }
+        const double mean = CompareNetworks(d.curves, lines).mean_px;
+        std::printf("seed %llu: %zu dots, %d kept as curves; lines %.3f px from the truth\n",
+                    static_cast<unsigned long long>(seed), d.dots.size(), result->num_dots,
+                    mean);
+        EXPECT_LE(mean, 0.6);
+      }
+    }
+  }
+  std::printf("dots kept %d of %d; specks with a curve %d of %d; at lambda 0.95, dots under "
+              "9 px kept %d of %d\n",
+              kept, dots, speck_curves, specks, kept_at_095, small);
+  EXPECT_GE(kept, 0.9 * dots);
+  EXPECT_EQ(speck_curves, 0);
+  EXPECT_EQ(kept_at_095, 0);
 }
 
 }  // namespace
