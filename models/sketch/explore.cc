@@ -10,6 +10,10 @@
 namespace parsimony::models::sketch {
 namespace {
 
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // The seam pass's stream, apart from every region's (regions are 1..n).
 constexpr uint64_t kSeamTileId = 0x5345414d;  // "SEAM"
 
@@ -83,12 +87,27 @@ std::vector<HyperEdge> ToGlobal(std::vector<HyperEdge> state, const std::vector<
   return state;
 }
 
-void AddSummary(const RunSummary& part, RunSummary* total) {
+// Totals over the chains of a split exploration. Replica r's acceptance is
+// the proposal-weighted mean of every chain's replica r (kept as sums in
+// `weights` until FinishSummary).
+void AddSummary(const RunSummary& part, RunSummary* total, std::vector<double>* weights) {
+  const size_t k = part.replica_acceptance.size();
+  if (total->replica_acceptance.size() < k) {
+    total->replica_acceptance.resize(k, 0.0);
+    weights->resize(k, 0.0);
+  }
+  for (size_t r = 0; r < k; ++r) {
+    const double w = static_cast<double>(part.proposals) / k;
+    total->replica_acceptance[r] += w * part.replica_acceptance[r];
+    (*weights)[r] += w;
+  }
+  total->final_temperature = total->proposals == 0
+                                 ? part.final_temperature
+                                 : std::max(total->final_temperature, part.final_temperature);
   total->proposals += part.proposals;
   total->accepted += part.accepted;
   total->rounds += part.rounds;
   total->round_trips += part.round_trips;
-  total->wall_seconds = std::max(total->wall_seconds, part.wall_seconds);
   if (total->move_proposed.size() < part.move_proposed.size()) {
     total->move_proposed.resize(part.move_proposed.size(), 0);
     total->move_accepted.resize(part.move_accepted.size(), 0);
@@ -101,6 +120,15 @@ void AddSummary(const RunSummary& part, RunSummary* total) {
   if (part.termination != Termination::kConverged) {
     total->termination = part.termination;
     total->message = part.message;
+  }
+}
+
+void FinishSummary(const std::vector<double>& weights, RunSummary* total) {
+  for (size_t r = 0; r < weights.size(); ++r) {
+    if (weights[r] > 0) total->replica_acceptance[r] /= weights[r];
+  }
+  if (total->termination == Termination::kConverged) {
+    total->message = "every region and the seam pass reached the final temperature";
   }
 }
 
@@ -147,6 +175,7 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
                             const EnergyOptions& energy, double max_thickness_px,
                             const ExploreOptions& options, ParallelExecutor& executor,
                             const TemperingCallback& callback) {
+  const auto start = std::chrono::steady_clock::now();
   const int num_edges = static_cast<int>(graph.edges.size());
   const int num_regions = static_cast<int>(cores.size());
   std::vector<int> region_of(num_edges, 0);
@@ -193,13 +222,16 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
   Exploration out;
   out.num_regions = num_regions;
   out.summary.termination = Termination::kConverged;
+  std::vector<double> weights;
   std::vector<HyperEdge> state;
   for (Exploration& part : parts) {
     if (part.best_state.empty()) continue;
-    AddSummary(part.summary, &out.summary);
+    AddSummary(part.summary, &out.summary, &weights);
     state.insert(state.end(), part.best_state.begin(), part.best_state.end());
   }
   if (num_regions <= 1) {
+    FinishSummary(weights, &out.summary);
+    out.summary.wall_seconds = Seconds(start);
     out.best_state = std::move(state);
     return out;
   }
@@ -301,12 +333,13 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
                     kSeamTileId + g, serial, region_callback(num_regions + g));
     passes[g].best_state = ToGlobal(std::move(passes[g].best_state), edges);
   });
-  out.seam_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - seam_start).count();
+  out.seam_seconds = Seconds(seam_start);
   for (Exploration& pass : passes) {
-    AddSummary(pass.summary, &out.summary);
+    AddSummary(pass.summary, &out.summary, &weights);
     for (HyperEdge& h : pass.best_state) kept.push_back(std::move(h));
   }
+  FinishSummary(weights, &out.summary);
+  out.summary.wall_seconds = Seconds(start);
   out.best_state = std::move(kept);
   return out;
 }
