@@ -150,7 +150,10 @@ Drawing GenerateDrawing(const DrawingOptions& o) {
   const double diag = std::hypot(o.width, o.height);
   int attempts = 0;
   std::vector<int> host_of_piece;  // chain id of each piece
-  while (d.num_chains < o.num_curves && attempts < std::max(4000, 40 * o.num_curves)) {
+  // A page of short curves needs more tries than 4000; drawings without a
+  // length keep the cap they were made with (the tests' and benchmarks').
+  const int max_attempts = o.max_length_px > 0 ? std::max(4000, 40 * o.num_curves) : 4000;
+  while (d.num_chains < o.num_curves && attempts < max_attempts) {
     ++attempts;
     Vec2 a = random_point();
     int host = -1;
