@@ -90,6 +90,20 @@ std::vector<HyperEdge> ToGlobal(std::vector<HyperEdge> state, const std::vector<
 // Totals over the chains of a split exploration. Replica r's acceptance is
 // the proposal-weighted mean of every chain's replica r (kept as sums in
 // `weights` until FinishSummary).
+// One chain over some of `graph`'s edges (`edges`, global ids) from
+// `initial` (in the subgraph's ids), its best state in global ids.
+Exploration RunOnEdges(const TopoGraph& graph, const std::vector<int>& edges,
+                       const std::vector<HyperEdge>& initial, const EnergyOptions& energy,
+                       double max_thickness_px, const ExploreOptions& options, double start,
+                       uint64_t tile_id, ParallelExecutor& executor,
+                       const TemperingCallback& callback) {
+  const TopoGraph sub = SubGraph(graph, edges);
+  auto problem = MakeProblem(sub, energy, {}, max_thickness_px);
+  Exploration out = Run(problem, initial, options, start, tile_id, executor, callback);
+  out.best_state = ToGlobal(std::move(out.best_state), edges);
+  return out;
+}
+
 void AddSummary(const RunSummary& part, RunSummary* total, std::vector<double>* weights) {
   const size_t k = part.replica_acceptance.size();
   if (total->replica_acceptance.size() < k) {
@@ -209,14 +223,14 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
   std::vector<Exploration> parts(region_edges.size());
   executor.ParallelFor(static_cast<int>(region_edges.size()), [&](int r) {
     if (region_edges[r].empty()) return;
-    const TopoGraph sub = SubGraph(graph, region_edges[r]);
-    auto problem = MakeProblem(sub, energy, {}, max_thickness_px);
     std::vector<HyperEdge> initial;
-    for (int e = 0; e < static_cast<int>(sub.edges.size()); ++e) initial.push_back({{{e, false}}, 3});
+    for (int e = 0; e < static_cast<int>(region_edges[r].size()); ++e) {
+      initial.push_back({{{e, false}}, 3});
+    }
     SerialExecutor serial;
-    parts[r] = Run(problem, initial, options, options.initial_temperature,
-                   static_cast<uint64_t>(r) + 1, serial, region_callback(r));
-    parts[r].best_state = ToGlobal(std::move(parts[r].best_state), region_edges[r]);
+    parts[r] = RunOnEdges(graph, region_edges[r], initial, energy, max_thickness_px, options,
+                          options.initial_temperature, static_cast<uint64_t>(r) + 1, serial,
+                          region_callback(r));
   });
 
   Exploration out;
@@ -326,12 +340,10 @@ Exploration ExploreByRegion(const TopoGraph& graph, const std::vector<cv::Rect>&
         oe.edge = it->second;
       }
     }
-    const TopoGraph sub = SubGraph(graph, edges);
-    auto problem = MakeProblem(sub, energy, {}, max_thickness_px);
     SerialExecutor serial;
-    passes[g] = Run(problem, seam, options, options.seam_start * options.initial_temperature,
-                    kSeamTileId + g, serial, region_callback(num_regions + g));
-    passes[g].best_state = ToGlobal(std::move(passes[g].best_state), edges);
+    passes[g] = RunOnEdges(graph, edges, seam, energy, max_thickness_px, options,
+                           options.seam_start * options.initial_temperature, kSeamTileId + g,
+                           serial, region_callback(num_regions + g));
   });
   out.seam_seconds = Seconds(seam_start);
   for (Exploration& pass : passes) {
