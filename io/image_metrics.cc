@@ -46,6 +46,46 @@ double Ssim(const cv::Mat& a, const cv::Mat& b) {
   return sum / ca.size();
 }
 
+namespace {
+cv::Mat SsimBlur(const cv::Mat& m) {
+  cv::Mat out;
+  cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
+  return out;
+}
+}  // namespace
+
+// Single precision loses the variances to cancellation (E[x²] − μ², about
+// 6·10⁴ each at 8 bits) unless the values are centred first.
+constexpr double kSsimCentre = 128;
+
+SsimReference::SsimReference(const cv::Mat& reference) {
+  reference.convertTo(x_, CV_32F, 1.0, -kSsimCentre);
+  mx_ = SsimBlur(x_);
+  sxx_ = SsimBlur(x_.mul(x_)) - mx_.mul(mx_);
+}
+
+double SsimReference::Score(const cv::Mat& image) const {
+  CHECK_EQ(image.size(), x_.size());
+  CHECK_EQ(image.channels(), x_.channels());
+  const cv::Scalar c1 = cv::Scalar::all((0.01 * 255) * (0.01 * 255));
+  const cv::Scalar c2 = cv::Scalar::all((0.03 * 255) * (0.03 * 255));
+  cv::Mat y;
+  image.convertTo(y, CV_32F, 1.0, -kSsimCentre);
+  const cv::Mat my = SsimBlur(y);
+  const cv::Mat syy = SsimBlur(y.mul(y)) - my.mul(my);
+  const cv::Mat sxy = SsimBlur(x_.mul(y)) - mx_.mul(my);
+  const cv::Scalar centre = cv::Scalar::all(kSsimCentre);
+  const cv::Mat mx = mx_ + centre, muy = my + centre;
+  cv::Mat num = (2 * mx.mul(muy) + c1).mul(2 * sxy + c2);
+  cv::Mat den = (mx.mul(mx) + muy.mul(muy) + c1).mul(sxx_ + syy + c2);
+  cv::Mat map;
+  cv::divide(num, den, map);
+  const cv::Scalar mean = cv::mean(map);
+  double sum = 0;
+  for (int c = 0; c < x_.channels(); ++c) sum += mean[c];
+  return sum / x_.channels();
+}
+
 double Psnr(const cv::Mat& a, const cv::Mat& b) {
   CHECK_EQ(a.size(), b.size());
   const double mse = cv::norm(a, b, cv::NORM_L2SQR) /

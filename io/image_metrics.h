@@ -12,6 +12,20 @@ namespace parsimony::io {
 // averaged over channels.
 double Ssim(const cv::Mat& a, const cv::Mat& b);
 
+// Ssim against one reference, many times (an encoder trying candidates):
+// the reference's means and variances are kept, and the arithmetic is in
+// single precision, so a score costs about a third of Ssim's and agrees
+// with it to a few 1e-6.
+class SsimReference {
+ public:
+  explicit SsimReference(const cv::Mat& reference);
+  // Ssim(reference, image); `image` of the reference's size and type.
+  double Score(const cv::Mat& image) const;
+
+ private:
+  cv::Mat x_, mx_, sxx_;  // CV_32F, the reference's channels
+};
+
 // PSNR in dB of two 8-bit images of equal size (infinity when identical).
 double Psnr(const cv::Mat& a, const cv::Mat& b);
 

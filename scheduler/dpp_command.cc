@@ -204,6 +204,10 @@ class DppCompressCommand final : public Command {
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
       return RunTiled(ctx, image->pixels, gray, budget, smallest, sized, o, executor);
     }
+    // A byte budget on a whole image chooses its colour step from the
+    // annealed points (ChooseColourStep) unless --colour-step sets it.
+    const bool choose_step = budget > 0 && colour_step_ == 0;
+    int64_t second_proposals = 0;
     StatusOr<dpp::CompressedImage> points = [&]() -> StatusOr<dpp::CompressedImage> {
       if (budget <= 0) return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
       // The point count from the bytes per point of the greedy start, so
@@ -224,10 +228,33 @@ class DppCompressCommand final : public Command {
       if (!flags_->WasSet("proposals")) {
         o.proposals = DefaultProposals(o.model.max_points);
       }
+      if (choose_step) {
+        second_proposals = o.proposals - o.proposals / 2;
+        o.proposals /= 2;
+      }
       return dpp::CompressImageFrom(image->pixels, *start, o, executor, callback, &summary);
     }();
     if (!points.ok()) return points.status();
-    const Steps steps = StepsFor(image->pixels, *points, o.model, sized);
+    Steps steps = StepsFor(image->pixels, *points, o.model, sized);
+    RunSummary second_summary;
+    if (choose_step) {
+      // The second half of the proposals anneals the set grown for the step
+      // chosen: points added greedily after a single run stay where the
+      // greedy pass put them (the 9 emoji AVIF fits at 1 KB: SSIM 0.9461
+      // with one run, 0.9538 with a second at the same step).
+      StatusOr<ColourStepChoice> choice =
+          ChooseColourStep(image->pixels, gray, budget, smallest, o.model, *points, steps);
+      if (!choice.ok()) return choice.status();
+      steps = choice->steps;
+      dpp::CompressRunOptions again = o;
+      again.proposals = std::max<int64_t>(1000, second_proposals);
+      again.model.max_points = static_cast<int>(choice->points.points.size()) - 4;
+      again.refine_initial_temperature =
+          std::min(again.refine_initial_temperature, kSecondRunTemperature);
+      points = dpp::CompressImageFrom(image->pixels, choice->points, again, executor, callback,
+                                      &second_summary);
+      if (!points.ok()) return points.status();
+    }
     io::PointImage out = ToPointImage(*points, gray, steps);
     std::string bytes = io::EncodePointImage(out);
     int resizes = 0;
@@ -250,6 +277,10 @@ class DppCompressCommand final : public Command {
         {"bytes", bytes.size()},
         {"bits_per_pixel", 8.0 * bytes.size() / pixels},
         {"run", RunReport(summary)}};
+    if (choose_step) {
+      result["colour_step"] = steps.colour;
+      result["run_after_colour_step"] = RunReport(second_summary);
+    }
     AddQuality(image->pixels, out, &result);
     if (budget > 0) {
       result["budget_bytes"] = budget;
@@ -286,10 +317,27 @@ class DppCompressCommand final : public Command {
     int64_t last_asked = -1, last_size = -1;
     io::PointImage best_out;
     std::string best_bytes;
+    dpp::CompressedImage first_run;  // what reruns start from (t.start)
     for (; runs < 3; ++runs) {
       StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
       if (!points.ok()) return points.status();
-      if (runs == 0) steps = StepsFor(image, *points, o.model, sized);
+      if (runs == 0) {
+        steps = StepsFor(image, *points, o.model, sized);
+        if (budget > 0 && colour_step_ == 0) {
+          // The step chosen as for a whole image (ChooseColourStep), then
+          // the tiles rerun at the count it affords, so that every point is
+          // annealed; that run replaces this one.
+          StatusOr<std::pair<Steps, int>> chosen = ChooseColourStepTiled(
+              image, gray, budget, fixed, o.model, *points, steps, executor);
+          if (!chosen.ok()) return chosen.status();
+          steps = chosen->first;
+          first_run = std::move(points).value();
+          t.start = &first_run;
+          t.total_points = std::max(1, chosen->second);
+          points = CompressTiled(image, t, executor);
+          if (!points.ok()) return points.status();
+        }
+      }
       out = ToPointImage(*points, gray, steps);
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
@@ -396,6 +444,126 @@ class DppCompressCommand final : public Command {
     }
     return steps;
   }
+  // The colour step of a sized file, by trying each: a coarser step codes
+  // a point's colour in fewer bits, which buys more points in the same
+  // bytes. For each candidate from `least` (StepsFor's, whose rounding is
+  // small beside the points' error) up, the point count its bytes a point
+  // afford, grown greedily from `points` (dpp::ResizePointSets) and scored
+  // by the SSIM of the decoded file, the measure users judge a codec by:
+  // the squared error picks steps that lose it (one run, the 9 emoji AVIF
+  // fits at 1 KB: SSIM 0.9486 chosen by squared error, 0.9503 by SSIM;
+  // fixed steps 16 0.9481, 24 0.9501, 32 0.9468). The
+  // step that won 1 KB emoji was 12-40, at 8 KB mostly 4-8: no rule of
+  // budget or error got it (docs/BENCHMARKS.md).
+  struct ColourStepChoice {
+    Steps steps;
+    dpp::CompressedImage points;  // grown or shrunk for the step's bytes
+  };
+  StatusOr<ColourStepChoice> ChooseColourStep(const cv::Mat& image, bool gray, int64_t budget,
+                                              int64_t fixed,
+                                              const dpp::CompressionOptions& model,
+                                              const dpp::CompressedImage& points,
+                                              const Steps& least) const {
+    const std::vector<std::pair<int, int>> candidates =
+        StepCandidates(points, gray, budget, fixed, least);
+    std::vector<int> targets;
+    for (const auto& [target, step] : candidates) targets.push_back(target);
+    cv::Mat reference = image;
+    if (image.depth() != CV_8U) {
+      image.convertTo(reference, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
+    }
+    const io::SsimReference ssim_of(reference);
+    ColourStepChoice best;
+    double best_ssim = -2;
+    size_t i = 0;
+    bool worse = false;
+    PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
+        image, points, targets, model, [&](dpp::CompressedImage set) {
+          Steps s = least;
+          s.colour = candidates[i++].second;
+          bool file_gray = gray;
+          const cv::Mat decoded = dpp::RenderPoints(
+              FromPointImage(ToPointImage(set, gray, s), &file_gray), image.channels(), 1.0);
+          const double ssim = ssim_of.Score(decoded);
+          if (ssim > best_ssim) {
+            best_ssim = ssim;
+            best.steps = s;
+            best.points = std::move(set);
+          } else {
+            worse = true;
+          }
+          // SSIM against the step rises to one peak and falls: the first
+          // candidate below the best ends the search, before the larger
+          // sets, which cost most (waiting for two below cost 0.5 s more
+          // on a 4 KB clipart, for the same file).
+          return !worse;
+        }));
+    return best;
+  }
+  static constexpr int kColourSteps[] = {1, 2, 4, 6, 8, 12, 16, 20, 24, 32, 40};
+
+  // (point count, colour step) for each step from `least` up, the count the
+  // budget affords at the bytes a point of `points` coded with that step;
+  // by count.
+  static std::vector<std::pair<int, int>> StepCandidates(const dpp::CompressedImage& points,
+                                                         bool gray, int64_t budget,
+                                                         int64_t fixed, const Steps& least) {
+    const int n = static_cast<int>(points.points.size()) - 4;
+    std::vector<std::pair<int, int>> candidates;
+    for (const int step : kColourSteps) {
+      if (step < least.colour) continue;
+      Steps s = least;
+      s.colour = step;
+      const int64_t size =
+          static_cast<int64_t>(io::EncodePointImage(ToPointImage(points, gray, s)).size());
+      const double per_point =
+          n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+      candidates.emplace_back(PointsFor(0.985 * budget, fixed, per_point), step);
+    }
+    std::sort(candidates.begin(), candidates.end());
+    return candidates;
+  }
+
+  // ChooseColourStep for tiles: each candidate's count shared by the tiles
+  // and scored by the tiles' SSIM (ScoreResizedTiles), the whole image
+  // never in memory at once. Returns the steps and the count to rerun with.
+  StatusOr<std::pair<Steps, int>> ChooseColourStepTiled(const cv::Mat& image, bool gray,
+                                                        int64_t budget, int64_t fixed,
+                                                        const dpp::CompressionOptions& model,
+                                                        const dpp::CompressedImage& points,
+                                                        const Steps& least,
+                                                        ParallelExecutor& executor) const {
+    const std::vector<std::pair<int, int>> candidates =
+        StepCandidates(points, gray, budget, fixed, least);
+    std::vector<int> totals;
+    for (const auto& [total, step] : candidates) totals.push_back(total);
+    StatusOr<std::vector<double>> scores = ScoreResizedTiles(
+        image, points, totals, tiles_, model, executor,
+        [&](const cv::Mat& tile, const dpp::CompressedImage& set, size_t i) {
+          Steps s = least;
+          s.colour = candidates[i].second;
+          bool file_gray = gray;
+          const cv::Mat decoded = dpp::RenderPoints(
+              FromPointImage(ToPointImage(set, gray, s), &file_gray), tile.channels(), 1.0);
+          cv::Mat reference = tile;
+          if (tile.depth() != CV_8U) {
+            tile.convertTo(reference, CV_8U, tile.depth() == CV_16U ? 1.0 / 257 : 255.0);
+          }
+          return io::SsimReference(reference).Score(decoded);
+        });
+    if (!scores.ok()) return scores.status();
+    const size_t best = static_cast<size_t>(
+        std::max_element(scores->begin(), scores->end()) - scores->begin());
+    Steps s = least;
+    s.colour = candidates[best].second;
+    return std::pair<Steps, int>{s, candidates[best].first};
+  }
+  // The second run starts colder than the first (10⁻⁶): it refines a set
+  // already annealed. The 14 emoji, mean SSIM from 10⁻⁶ / 3·10⁻⁷ / 10⁻⁷:
+  // 1 KB 0.9432 / 0.9420 / 0.9407, 4 KB 0.9798 / 0.9811 / 0.9803; generated
+  // cliparts at 4-6 KB gained up to 0.005 from 10⁻⁶.
+  static constexpr double kSecondRunTemperature = 3e-7;
+
   static constexpr double kColourStepPerError = 1.2;
   static constexpr double kAnnealedErrorPerGreedy = 0.4;
   // Annealed points cost more bytes than greedy ones: they crowd the edges,

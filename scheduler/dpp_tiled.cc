@@ -86,6 +86,12 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
           o.proposals = std::max<int64_t>(
               30000, options.run.proposals * caps[t.index] / std::max(1, options.total_points));
         }
+        if (options.start != nullptr) {
+          o.refine_initial_temperature =
+              std::min(o.refine_initial_temperature, options.start_temperature);
+          return dpp::CompressImageFrom(image(t.padded), Crop(*options.start, t.padded), o,
+                                        serial, go_on);
+        }
         return dpp::CompressImage(image(t.padded), o, serial, go_on);
       });
   if (!parts.ok()) return parts.status();
@@ -187,6 +193,43 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
     merged = std::move(next);
   }
   return merged;
+}
+
+StatusOr<std::vector<double>> ScoreResizedTiles(
+    const cv::Mat& image, const dpp::CompressedImage& merged, const std::vector<int>& totals,
+    const TileOptions& tile_options, const dpp::CompressionOptions& model,
+    ParallelExecutor& executor,
+    const std::function<double(const cv::Mat&, const dpp::CompressedImage&, size_t)>& score) {
+  PARSIMONY_RETURN_IF_ERROR(tile_options.Check());
+  const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, tile_options);
+  const double n = std::max<double>(1, static_cast<double>(merged.points.size()) - 4);
+  StatusOr<std::vector<std::vector<double>>> per_tile = RunTiles<std::vector<double>>(
+      tiles, executor, [&](const Tile& t) -> StatusOr<std::vector<double>> {
+        const dpp::CompressedImage crop = Crop(merged, t.padded);
+        const double share = (static_cast<double>(crop.points.size()) - 4) / n;
+        std::vector<int> targets;
+        for (const int total : totals) {
+          targets.push_back(std::max(0, static_cast<int>(std::lround(share * total))));
+        }
+        std::vector<double> scores;
+        const cv::Mat tile_image = image(t.padded);
+        PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
+            tile_image, crop, targets, model, [&](dpp::CompressedImage set) {
+              scores.push_back(score(tile_image, set, scores.size()));
+              return true;
+            }));
+        return scores;
+      });
+  if (!per_tile.ok()) return per_tile.status();
+  std::vector<double> mean(totals.size(), 0.0);
+  double area = 0;
+  for (const Tile& t : tiles) {
+    const double a = t.core.area();
+    area += a;
+    for (size_t i = 0; i < totals.size(); ++i) mean[i] += a * (*per_tile)[t.index][i];
+  }
+  for (double& m : mean) m /= std::max(1.0, area);
+  return mean;
 }
 
 }  // namespace parsimony::scheduler

@@ -8,6 +8,7 @@
 #define PARSIMONY_SCHEDULER_DPP_TILED_H_
 
 #include <functional>
+#include <vector>
 
 #include "engine/executor.h"
 #include "engine/status.h"
@@ -23,6 +24,12 @@ struct TiledCompressionOptions {
   // Points besides the corners, shared by the tiles in proportion to their
   // residual error after a coarse greedy fit; -1: each tile by α alone.
   int total_points = -1;
+  // When set (a compression of the whole image, e.g. an earlier tiled run),
+  // each tile starts from its crop of it, grown or shrunk to its share of
+  // total_points, and anneals from `start_temperature`: a rerun refines
+  // instead of starting over.
+  const models::dpp::CompressedImage* start = nullptr;
+  double start_temperature = 3e-7;
   // Half-width in px of the band re-annealed along each tile border.
   int seam_px = 32;
   // Proposals of a seam band's annealing per free point (at least 5000).
@@ -41,6 +48,20 @@ struct TiledCompressionOptions {
 StatusOr<models::dpp::CompressedImage> CompressTiled(const cv::Mat& image,
                                                      const TiledCompressionOptions& options,
                                                      ParallelExecutor& executor);
+
+// For rate control across tiles without the whole image's statistics: for
+// each of `totals` (ascending point counts for the whole image), every
+// tile's crop of `merged` grown or shrunk to its share of that count
+// (models::dpp::ResizePointSets on the tile) and scored by
+// `score(tile image, resized crop, index into totals)`; returns each total's
+// scores averaged over the tiles, weighted by their cores' areas. The same
+// for any thread count.
+StatusOr<std::vector<double>> ScoreResizedTiles(
+    const cv::Mat& image, const models::dpp::CompressedImage& merged,
+    const std::vector<int>& totals, const TileOptions& tiles,
+    const models::dpp::CompressionOptions& model, ParallelExecutor& executor,
+    const std::function<double(const cv::Mat&, const models::dpp::CompressedImage&, size_t)>&
+        score);
 
 }  // namespace parsimony::scheduler
 

@@ -17,6 +17,7 @@
 #define PARSIMONY_MODELS_DPP_COMPRESSION_H_
 
 #include <array>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -263,6 +264,14 @@ StatusOr<CompressedImage> CompressImageFrom(const cv::Mat& image, const Compress
 // the point count. Deterministic.
 StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedImage& points,
                                          int target, const CompressionOptions& options);
+
+// ResizePointSet to each of `targets` (ascending) in turn, each grown from
+// the one before in one model, so that trying several sizes costs little
+// more than growing to the largest; `visit` gets each result and returns
+// false to stop there. Deterministic.
+Status ResizePointSets(const cv::Mat& image, const CompressedImage& points,
+                       const std::vector<int>& targets, const CompressionOptions& options,
+                       const std::function<bool(CompressedImage)>& visit);
 
 // The squared error (Σ over pixels and channels, [0, 1] units) left after
 // `points` points placed greedily (no annealing): how much an image, or a

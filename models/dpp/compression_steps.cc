@@ -5,9 +5,12 @@
 // They place and size a configuration for a point or byte target; the
 // annealing explores from there.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <set>
 #include <unordered_map>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Sparse>
 #include <opencv2/imgproc.hpp>
@@ -86,10 +89,20 @@ void CompressionModel::RefitColors() {
   if (solver.info() != Eigen::Success) return;
   const Eigen::MatrixXd c = solver.solve(b);
   if (solver.info() != Eigen::Success || !c.allFinite()) return;
+  // In place: the triangulation and every face's moments stay valid, only
+  // the errors of faces around a changed colour are recomputed (a rebuild
+  // recomputed every face's moments, a sixth of a sized run's time).
   for (int i = 0; i < n; ++i) {
-    for (int ch = 0; ch < channels; ++ch) all[i]->info().color[ch] = std::clamp(c(i, ch), 0.0, 1.0);
+    std::array<double, 3>& color = all[i]->info().color;
+    const std::array<double, 3> before = color;
+    for (int ch = 0; ch < channels; ++ch) color[ch] = std::clamp(c(i, ch), 0.0, 1.0);
+    if (color != before) Touch(all[i]);
   }
-  Rebuild(Save());
+  fidelity_sum_ = 0;
+  for (auto f = dt().finite_faces_begin(); f != dt().finite_faces_end(); ++f) {
+    fidelity_sum_ += CachedError(f);
+  }
+  energy_ = EnergyOf(fidelity_sum_, num_points());
 
 }
 
@@ -311,19 +324,37 @@ void CompressionModel::SnapToGrid(double step_px) {
 
 StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedImage& points,
                                          int target, const CompressionOptions& options) {
+  CompressedImage out;
+  PARSIMONY_RETURN_IF_ERROR(ResizePointSets(image, points, {target}, options,
+                                            [&out](CompressedImage result) {
+                                              out = std::move(result);
+                                              return false;
+                                            }));
+  return out;
+}
+
+Status ResizePointSets(const cv::Mat& image, const CompressedImage& points,
+                       const std::vector<int>& targets, const CompressionOptions& options,
+                       const std::function<bool(CompressedImage)>& visit) {
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
   PARSIMONY_RETURN_IF_ERROR(CheckCompressionOf(image, points, "ResizePointSet"));
+  if (targets.empty() || !std::is_sorted(targets.begin(), targets.end())) {
+    return InvalidArgument("ResizePointSets: give at least one target, in ascending order");
+  }
   CompressionOptions o = options;
-  o.max_points = std::max(0, target);
+  o.max_points = std::max(0, targets.back());
   auto problem = std::make_shared<CompressionProblem>(image, o);
   CompressionModel model(problem);
   model.Restore({points.points, points.colors});
-  model.GrowGreedily(target, /*tested=*/true);
-  if (model.num_points() > target) model.RemoveCheapest(model.num_points() - target);
-  model.SnapToGrid(o.position_step_px);
-  model.RefitColors();
-  return model.Result();
+  for (const int target : targets) {
+    model.GrowGreedily(target, /*tested=*/true);
+    if (model.num_points() > target) model.RemoveCheapest(model.num_points() - target);
+    model.SnapToGrid(o.position_step_px);
+    model.RefitColors();
+    if (!visit(model.Result())) break;
+  }
+  return Status::Ok();
 }
 
 }  // namespace parsimony::models::dpp

@@ -14,6 +14,7 @@
 #include "engine/rng.h"
 #include "tests/io/temp_dir.h"
 #include "tests/scheduler/run_parsimony.h"
+#include "tests/support/cliparts.h"
 #include "tests/support/metrics.h"
 #include "tests/support/photos.h"
 
@@ -34,12 +35,14 @@ struct Coded {
   std::string err;
 };
 
-Coded Compress(const io::TempDir& dir, const std::string& image, const std::string& budget) {
-  const std::string dpp = dir.File("out_" + budget + ".dpp");
-  const std::string png = dir.File("out_" + budget + ".png");
+Coded Compress(const io::TempDir& dir, const std::string& image, const std::string& budget,
+               const std::string& extra = "") {
+  const std::string tag = budget + (extra.empty() ? "" : "_" + std::to_string(extra.size()));
+  const std::string dpp = dir.File("out_" + tag + ".dpp");
+  const std::string png = dir.File("out_" + tag + ".png");
   Coded r;
   const Outcome c = RunParsimony("dpp compress " + image + " -o " + dpp + " --bytes " + budget +
-                                 " --threads 1 --quiet");
+                                 " --threads 1 --quiet " + extra);
   EXPECT_EQ(c.code, 0) << c.err;
   r.err = c.err;
   struct stat st;
@@ -80,6 +83,38 @@ TEST(RateControlTest, ASimpleImageSaysWhenItNeedsNoMore) {
   if (r.bytes < 0.9 * 16384) {
     EXPECT_NE(r.err.find("no further point lowers the error"), std::string::npos) << r.err;
     EXPECT_EQ(Lines(r.err), 1);
+  }
+}
+
+// The colour step a sized file chooses for itself does at least as well as
+// any a user could pick: at 1 KB a coarse step buys points, at 8 KB a fine
+// one keeps colours; no one step is best for both (docs/BENCHMARKS.md).
+TEST(RateControlTest, TheChosenColourStepIsAsGoodAsAnyFixedOne) {
+  io::TempDir dir;
+  for (const uint64_t seed : {3, 8}) {
+    testing::ClipartSpec spec;
+    spec.size_px = 384;
+    spec.opaque_shapes = 4;
+    spec.transparent_shapes = 2;
+    const std::string image = dir.File("clipart" + std::to_string(seed) + ".png");
+    cv::imwrite(image, testing::MakeClipart(spec, seed).image);
+    for (const std::string budget : {"1K", "6K"}) {
+      const Coded chosen = Compress(dir, image, budget);
+      double best_fixed = 0;
+      int best_step = 0;
+      for (const int step : {2, 8, 16, 32}) {
+        const Coded fixed =
+            Compress(dir, image, budget, "--colour-step " + std::to_string(step));
+        if (fixed.ssim > best_fixed) {
+          best_fixed = fixed.ssim;
+          best_step = step;
+        }
+      }
+      std::printf("seed %llu at %s: chosen step SSIM %.4f, best fixed (%d) %.4f\n",
+                  static_cast<unsigned long long>(seed), budget.c_str(), chosen.ssim, best_step,
+                  best_fixed);
+      EXPECT_GE(chosen.ssim, best_fixed - 0.002) << "seed " << seed << " at " << budget;
+    }
   }
 }
 
