@@ -229,8 +229,11 @@ class DppCompressCommand final : public Command {
         o.proposals = DefaultProposals(o.model.max_points);
       }
       if (choose_step) {
-        second_proposals = o.proposals - o.proposals / 2;
-        o.proposals /= 2;
+        // Each run takes at least the 1000 a run needs (a --proposals 1000
+        // then runs 2000 in all).
+        const int64_t first = std::max<int64_t>(1000, o.proposals / 2);
+        second_proposals = std::max<int64_t>(1000, o.proposals - first);
+        o.proposals = first;
       }
       return dpp::CompressImageFrom(image->pixels, *start, o, executor, callback, &summary);
     }();
@@ -247,7 +250,7 @@ class DppCompressCommand final : public Command {
       if (!choice.ok()) return choice.status();
       steps = choice->steps;
       dpp::CompressRunOptions again = o;
-      again.proposals = std::max<int64_t>(1000, second_proposals);
+      again.proposals = second_proposals;
       again.model.max_points = static_cast<int>(choice->points.points.size()) - 4;
       again.refine_initial_temperature =
           std::min(again.refine_initial_temperature, kSecondRunTemperature);

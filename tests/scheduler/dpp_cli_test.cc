@@ -136,6 +136,20 @@ TEST(DppCliTest, SvgOfTheTrianglesRendersLikeThePngDecode) {
   EXPECT_GE(big_ssim, 0.9);
 }
 
+// A sized run splits its proposals in two runs around the colour step's
+// choice; the fewest a user may give still make two valid runs (they once
+// made two of 500, which the chain refused).
+TEST(DppCliTest, TheFewestProposalsStillFitABudget) {
+  TempDir dir;
+  const std::string in = WriteImage(dir, "img.png");
+  const Outcome o = RunParsimony("dpp compress " + in + " -o " + dir.File("img.dpp") +
+                                 " --bytes 400 --proposals 1000 --quiet");
+  ASSERT_EQ(o.code, 0) << o.err;
+  const auto bytes = fs::file_size(dir.File("img.dpp"));
+  EXPECT_LE(bytes, 400u);
+  EXPECT_EQ(o.err, "");
+}
+
 TEST(DppCliTest, BadAlphaIsAUsageErrorNamingTheOption) {
   TempDir dir;
   const std::string in = WriteImage(dir, "img.png");
