@@ -82,6 +82,22 @@ io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, const
   return out;
 }
 
+// `image` as 8 bits a channel, what decoded files are compared with.
+cv::Mat EightBit(const cv::Mat& image) {
+  if (image.depth() == CV_8U) return image;
+  cv::Mat out;
+  image.convertTo(out, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
+  return out;
+}
+
+// What `dpp decompress` renders of `points` stored with `steps`.
+cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const Steps& steps,
+                  int channels) {
+  bool file_gray = gray;
+  return dpp::RenderPoints(FromPointImage(ToPointImage(points, gray, steps), &file_gray),
+                           channels, 1.0);
+}
+
 // "4096", "4K", "4k", "4KB", "1.5K", "2M": bytes (K = 1024, M = 1024²);
 // 0 when the text is none of these.
 int64_t ParseByteCount(const std::string& text) {
@@ -204,9 +220,8 @@ class DppCompressCommand final : public Command {
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
       return RunTiled(ctx, image->pixels, gray, budget, smallest, sized, o, executor);
     }
-    // A byte budget on a whole image chooses its colour step from the
-    // annealed points (ChooseColourStep) unless --colour-step sets it.
-    const bool choose_step = budget > 0 && colour_step_ == 0;
+    // From the annealed points (ChooseColourStep).
+    const bool choose_step = ChoosesColourStep(budget);
     int64_t second_proposals = 0;
     StatusOr<dpp::CompressedImage> points = [&]() -> StatusOr<dpp::CompressedImage> {
       if (budget <= 0) return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
@@ -326,7 +341,7 @@ class DppCompressCommand final : public Command {
       if (!points.ok()) return points.status();
       if (runs == 0) {
         steps = StepsFor(image, *points, o.model, sized);
-        if (budget > 0 && colour_step_ == 0) {
+        if (ChoosesColourStep(budget)) {
           // The step chosen as for a whole image (ChooseColourStep), then
           // the tiles rerun at the count it affords, so that every point is
           // annealed; that run replaces this one.
@@ -336,6 +351,7 @@ class DppCompressCommand final : public Command {
           steps = chosen->first;
           first_run = std::move(points).value();
           t.start = &first_run;
+          t.start_temperature = kSecondRunTemperature;
           t.total_points = std::max(1, chosen->second);
           points = CompressTiled(image, t, executor);
           if (!points.ok()) return points.status();
@@ -434,10 +450,7 @@ class DppCompressCommand final : public Command {
     if (colour_step_ > 0) {
       steps.colour = colour_step_;
     } else if (sized) {
-      cv::Mat reference = image;
-      if (image.depth() != CV_8U) {
-        image.convertTo(reference, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
-      }
+      const cv::Mat reference = EightBit(image);
       const cv::Mat decoded = dpp::RenderPoints(points, image.channels(), 1.0);
       const double mse = error_scale * cv::norm(reference, decoded, cv::NORM_L2SQR) /
                          (static_cast<double>(image.total()) * image.channels());
@@ -471,11 +484,7 @@ class DppCompressCommand final : public Command {
         StepCandidates(points, gray, budget, fixed, least);
     std::vector<int> targets;
     for (const auto& [target, step] : candidates) targets.push_back(target);
-    cv::Mat reference = image;
-    if (image.depth() != CV_8U) {
-      image.convertTo(reference, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
-    }
-    const io::SsimReference ssim_of(reference);
+    const io::SsimReference ssim_of(EightBit(image));
     ColourStepChoice best;
     double best_ssim = -2;
     size_t i = 0;
@@ -484,10 +493,7 @@ class DppCompressCommand final : public Command {
         image, points, targets, model, [&](dpp::CompressedImage set) {
           Steps s = least;
           s.colour = candidates[i++].second;
-          bool file_gray = gray;
-          const cv::Mat decoded = dpp::RenderPoints(
-              FromPointImage(ToPointImage(set, gray, s), &file_gray), image.channels(), 1.0);
-          const double ssim = ssim_of.Score(decoded);
+          const double ssim = ssim_of.Score(DecodedAs(set, gray, s, image.channels()));
           if (ssim > best_ssim) {
             best_ssim = ssim;
             best.steps = s;
@@ -504,6 +510,8 @@ class DppCompressCommand final : public Command {
     return best;
   }
   static constexpr int kColourSteps[] = {1, 2, 4, 6, 8, 12, 16, 20, 24, 32, 40};
+  // A byte budget chooses its colour step unless --colour-step sets it.
+  bool ChoosesColourStep(int64_t budget) const { return budget > 0 && colour_step_ == 0; }
 
   // (point count, colour step) for each step from `least` up, the count the
   // budget affords at the bytes a point of `points` coded with that step;
@@ -545,14 +553,8 @@ class DppCompressCommand final : public Command {
         [&](const cv::Mat& tile, const dpp::CompressedImage& set, size_t i) {
           Steps s = least;
           s.colour = candidates[i].second;
-          bool file_gray = gray;
-          const cv::Mat decoded = dpp::RenderPoints(
-              FromPointImage(ToPointImage(set, gray, s), &file_gray), tile.channels(), 1.0);
-          cv::Mat reference = tile;
-          if (tile.depth() != CV_8U) {
-            tile.convertTo(reference, CV_8U, tile.depth() == CV_16U ? 1.0 / 257 : 255.0);
-          }
-          return io::SsimReference(reference).Score(decoded);
+          return io::SsimReference(EightBit(tile))
+              .Score(DecodedAs(set, gray, s, tile.channels()));
         });
     if (!scores.ok()) return scores.status();
     const size_t best = static_cast<size_t>(

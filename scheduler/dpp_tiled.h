@@ -26,10 +26,10 @@ struct TiledCompressionOptions {
   int total_points = -1;
   // When set (a compression of the whole image, e.g. an earlier tiled run),
   // each tile starts from its crop of it, grown or shrunk to its share of
-  // total_points, and anneals from `start_temperature`: a rerun refines
-  // instead of starting over.
+  // total_points, and anneals from `start_temperature` (when below the
+  // run's refinement temperature): a rerun refines instead of starting over.
   const models::dpp::CompressedImage* start = nullptr;
-  double start_temperature = 3e-7;
+  double start_temperature = 1e-6;
   // Half-width in px of the band re-annealed along each tile border.
   int seam_px = 32;
   // Proposals of a seam band's annealing per free point (at least 5000).

@@ -3,6 +3,7 @@
 // kinds (a textured, photo-like one and a clipart that needs few bytes).
 #include <sys/stat.h>
 
+#include <cctype>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -37,7 +38,10 @@ struct Coded {
 
 Coded Compress(const io::TempDir& dir, const std::string& image, const std::string& budget,
                const std::string& extra = "") {
-  const std::string tag = budget + (extra.empty() ? "" : "_" + std::to_string(extra.size()));
+  std::string tag = budget + extra;
+  for (char& c : tag) {
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  }
   const std::string dpp = dir.File("out_" + tag + ".dpp");
   const std::string png = dir.File("out_" + tag + ".png");
   Coded r;
