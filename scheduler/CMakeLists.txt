@@ -21,6 +21,7 @@ add_library(parsimony_cli STATIC
   dpp_contour_command.cc
   dpp_lines_command.cc
   dpp_sketch_command.cc
+  dpp_sizing.cc
   dpp_tiled.cc
   dpp_lines_tiled.cc
   report_command.cc

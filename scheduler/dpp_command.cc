@@ -20,6 +20,7 @@
 #include "io/image_metrics.h"
 #include "io/svg.h"
 #include "models/dpp/compression.h"
+#include "scheduler/dpp_sizing.h"
 #include "scheduler/dpp_tiled.h"
 #include "scheduler/parallel.h"
 #include "scheduler/tiles.h"
@@ -28,13 +29,8 @@ namespace parsimony::scheduler {
 namespace {
 
 namespace dpp = models::dpp;
+using Steps = DppSteps;
 
-uint8_t ToByte(double v) {
-  return static_cast<uint8_t>(std::clamp(std::lround(255 * v), 0L, 255L));
-}
-
-// The model's points as the .dpp format's (8-bit RGB; the model's channels
-// are OpenCV's B, G, R, or one gray).
 // What a user of a codec asks first: how close the decoded file (its
 // quantized points, as `dpp decompress` renders them) is to the input.
 void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json* result) {
@@ -49,53 +45,6 @@ void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json
   if (reference.size() != decoded.size() || reference.depth() != CV_8U) return;
   (*result)["ssim"] = io::Ssim(reference, decoded);
   (*result)["psnr_db"] = io::Psnr(reference, decoded);
-}
-
-// How finely a .dpp file stores colours and positions (io/dpp_format.h).
-struct Steps {
-  int colour = 1;
-  int positions_per_px = 4;
-};
-
-io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, const Steps& steps) {
-  io::PointImage out;
-  out.width = points.width;
-  out.height = points.height;
-  out.colour_step = steps.colour;
-  out.positions_per_px = steps.positions_per_px;
-  const int colour_step = steps.colour;
-  // The colours as the decoder will see them, so that what is measured here
-  // (AddQuality) is what the file holds.
-  const auto quantized = [colour_step](double c) {
-    return io::ColourOfIndex(ToByte(c) / colour_step, colour_step);
-  };
-  for (size_t i = 0; i < points.points.size(); ++i) {
-    const auto& c = points.colors[i];
-    io::ColoredPoint p;
-    p.x = points.points[i][0];
-    p.y = points.points[i][1];
-    p.r = quantized(gray ? c[0] : c[2]);
-    p.g = quantized(gray ? c[0] : c[1]);
-    p.b = quantized(c[0]);
-    out.points.push_back(p);
-  }
-  return out;
-}
-
-// `image` as 8 bits a channel, what decoded files are compared with.
-cv::Mat EightBit(const cv::Mat& image) {
-  if (image.depth() == CV_8U) return image;
-  cv::Mat out;
-  image.convertTo(out, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
-  return out;
-}
-
-// What `dpp decompress` renders of `points` stored with `steps`.
-cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const Steps& steps,
-                  int channels) {
-  bool file_gray = gray;
-  return dpp::RenderPoints(FromPointImage(ToPointImage(points, gray, steps), &file_gray),
-                           channels, 1.0);
 }
 
 // "4096", "4K", "4k", "4KB", "1.5K", "2M": bytes (K = 1024, M = 1024²);
@@ -235,7 +184,8 @@ class DppCompressCommand final : public Command {
       const int n = static_cast<int>(start->points.size()) - 4;
       // The steps the result will likely take: an annealed set of this
       // size leaves about kAnnealedErrorPerGreedy of the greedy one's error.
-      const Steps steps = StepsFor(image->pixels, *start, o.model, sized, kAnnealedErrorPerGreedy);
+      const Steps steps = StepsFor(image->pixels, *start, o.model, sized, colour_step_,
+                                   kAnnealedErrorPerGreedy);
       const int64_t size = static_cast<int64_t>(
           io::EncodePointImage(ToPointImage(*start, gray, steps)).size());
       const double per_point = n > 0 ? std::max(0.5, double(size - smallest) / n) : kStartBytesPerPoint;
@@ -253,7 +203,7 @@ class DppCompressCommand final : public Command {
       return dpp::CompressImageFrom(image->pixels, *start, o, executor, callback, &summary);
     }();
     if (!points.ok()) return points.status();
-    Steps steps = StepsFor(image->pixels, *points, o.model, sized);
+    Steps steps = StepsFor(image->pixels, *points, o.model, sized, colour_step_);
     RunSummary second_summary;
     if (choose_step) {
       // The second half of the proposals anneals the set grown for the step
@@ -336,17 +286,18 @@ class DppCompressCommand final : public Command {
     io::PointImage best_out;
     std::string best_bytes;
     dpp::CompressedImage first_run;  // what reruns start from (t.start)
+    const bool choose_step = ChoosesColourStep(budget);
     for (; runs < 3; ++runs) {
       StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
       if (!points.ok()) return points.status();
       if (runs == 0) {
-        steps = StepsFor(image, *points, o.model, sized);
-        if (ChoosesColourStep(budget)) {
+        steps = StepsFor(image, *points, o.model, sized, colour_step_);
+        if (choose_step) {
           // The step chosen as for a whole image (ChooseColourStep), then
           // the tiles rerun at the count it affords, so that every point is
           // annealed; that run replaces this one.
           StatusOr<std::pair<Steps, int>> chosen = ChooseColourStepTiled(
-              image, gray, budget, fixed, o.model, *points, steps, executor);
+              image, gray, budget, fixed, o.model, *points, steps, tiles_, executor);
           if (!chosen.ok()) return chosen.status();
           steps = chosen->first;
           first_run = std::move(points).value();
@@ -425,244 +376,9 @@ class DppCompressCommand final : public Command {
     return result;
   }
 
-  // A sized file (--bytes, --points) stores positions on a 1/2 px grid where
-  // points lie 6 px apart or more: two bits a point saved, which buy more
-  // points than the 1/8 px they move costs (emoji at 2 and 4 KB: SSIM
-  // +0.003 and +0.002; a 1 px grid gained at 1 KB and lost at 2 KB).
-  static double AutoPositionStep(const cv::Mat& image, int max_points) {
-    if (max_points < 0) return 0.25;
-    const double spacing = std::sqrt(double(image.total()) / std::max(1, max_points));
-    return spacing >= 6 ? 0.5 : 0.25;
-  }
 
-  // The storage steps of a result: as given, or for a sized file the coarsest
-  // colour step (a power of two up to 16) whose rounding error is small
-  // beside the error the points leave, s^2 <= kColourStepPerError * MSE
-  // (8-bit units; rounding adds s^2 / 12 to a vertex, less inside its
-  // triangles, so at most a tenth of the error). Colours are most of a small
-  // file: the 14 emoji at 2 KB went from SSIM 0.940 at step 1 to 0.948 at 8
-  // or 16; at 8 KB, 16 lost to 8. Unsized runs keep colours exact.
-  // `error_scale` multiplies the error measured.
-  Steps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
-                 const dpp::CompressionOptions& model, bool sized, double error_scale = 1) const {
-    Steps steps;
-    steps.positions_per_px = static_cast<int>(std::lround(1 / model.position_step_px));
-    if (colour_step_ > 0) {
-      steps.colour = colour_step_;
-    } else if (sized) {
-      const cv::Mat reference = EightBit(image);
-      const cv::Mat decoded = dpp::RenderPoints(points, image.channels(), 1.0);
-      const double mse = error_scale * cv::norm(reference, decoded, cv::NORM_L2SQR) /
-                         (static_cast<double>(image.total()) * image.channels());
-      while (steps.colour < 16 && 4.0 * steps.colour * steps.colour <= kColourStepPerError * mse) {
-        steps.colour *= 2;
-      }
-    }
-    return steps;
-  }
-  // The colour step of a sized file, by trying each: a coarser step codes
-  // a point's colour in fewer bits, which buys more points in the same
-  // bytes. For each candidate from `least` (StepsFor's, whose rounding is
-  // small beside the points' error) up, the point count its bytes a point
-  // afford, grown greedily from `points` (dpp::ResizePointSets) and scored
-  // by the SSIM of the decoded file, the measure users judge a codec by:
-  // the squared error picks steps that lose it (one run, the 9 emoji AVIF
-  // fits at 1 KB: SSIM 0.9486 chosen by squared error, 0.9503 by SSIM;
-  // fixed steps 16 0.9481, 24 0.9501, 32 0.9468). The
-  // step that won 1 KB emoji was 12-40, at 8 KB mostly 4-8: no rule of
-  // budget or error got it (docs/BENCHMARKS.md).
-  struct ColourStepChoice {
-    Steps steps;
-    dpp::CompressedImage points;  // grown or shrunk for the step's bytes
-  };
-  StatusOr<ColourStepChoice> ChooseColourStep(const cv::Mat& image, bool gray, int64_t budget,
-                                              int64_t fixed,
-                                              const dpp::CompressionOptions& model,
-                                              const dpp::CompressedImage& points,
-                                              const Steps& least) const {
-    const std::vector<std::pair<int, int>> candidates =
-        StepCandidates(points, gray, budget, fixed, least);
-    std::vector<int> targets;
-    for (const auto& [target, step] : candidates) targets.push_back(target);
-    const io::SsimReference ssim_of(EightBit(image));
-    ColourStepChoice best;
-    double best_ssim = -2;
-    size_t i = 0;
-    bool worse = false;
-    PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
-        image, points, targets, model, [&](dpp::CompressedImage set) {
-          Steps s = least;
-          s.colour = candidates[i++].second;
-          const double ssim = ssim_of.Score(DecodedAs(set, gray, s, image.channels()));
-          if (ssim > best_ssim) {
-            best_ssim = ssim;
-            best.steps = s;
-            best.points = std::move(set);
-          } else {
-            worse = true;
-          }
-          // SSIM against the step rises to one peak and falls: the first
-          // candidate below the best ends the search, before the larger
-          // sets, which cost most (waiting for two below cost 0.5 s more
-          // on a 4 KB clipart, for the same file).
-          return !worse;
-        }));
-    return best;
-  }
-  static constexpr int kColourSteps[] = {1, 2, 4, 6, 8, 12, 16, 20, 24, 32, 40};
   // A byte budget chooses its colour step unless --colour-step sets it.
   bool ChoosesColourStep(int64_t budget) const { return budget > 0 && colour_step_ == 0; }
-
-  // (point count, colour step) for each step from `least` up, the count the
-  // budget affords at the bytes a point of `points` coded with that step;
-  // by count.
-  static std::vector<std::pair<int, int>> StepCandidates(const dpp::CompressedImage& points,
-                                                         bool gray, int64_t budget,
-                                                         int64_t fixed, const Steps& least) {
-    const int n = static_cast<int>(points.points.size()) - 4;
-    std::vector<std::pair<int, int>> candidates;
-    for (const int step : kColourSteps) {
-      if (step < least.colour) continue;
-      Steps s = least;
-      s.colour = step;
-      const int64_t size =
-          static_cast<int64_t>(io::EncodePointImage(ToPointImage(points, gray, s)).size());
-      const double per_point =
-          n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
-      candidates.emplace_back(PointsFor(0.985 * budget, fixed, per_point), step);
-    }
-    std::sort(candidates.begin(), candidates.end());
-    return candidates;
-  }
-
-  // ChooseColourStep for tiles: each candidate's count shared by the tiles
-  // and scored by the tiles' SSIM (ScoreResizedTiles), the whole image
-  // never in memory at once. Returns the steps and the count to rerun with.
-  StatusOr<std::pair<Steps, int>> ChooseColourStepTiled(const cv::Mat& image, bool gray,
-                                                        int64_t budget, int64_t fixed,
-                                                        const dpp::CompressionOptions& model,
-                                                        const dpp::CompressedImage& points,
-                                                        const Steps& least,
-                                                        ParallelExecutor& executor) const {
-    const std::vector<std::pair<int, int>> candidates =
-        StepCandidates(points, gray, budget, fixed, least);
-    std::vector<int> totals;
-    for (const auto& [total, step] : candidates) totals.push_back(total);
-    StatusOr<std::vector<double>> scores = ScoreResizedTiles(
-        image, points, totals, tiles_, model, executor,
-        [&](const cv::Mat& tile, const dpp::CompressedImage& set, size_t i) {
-          Steps s = least;
-          s.colour = candidates[i].second;
-          return io::SsimReference(EightBit(tile))
-              .Score(DecodedAs(set, gray, s, tile.channels()));
-        });
-    if (!scores.ok()) return scores.status();
-    const size_t best = static_cast<size_t>(
-        std::max_element(scores->begin(), scores->end()) - scores->begin());
-    Steps s = least;
-    s.colour = candidates[best].second;
-    return std::pair<Steps, int>{s, candidates[best].first};
-  }
-  // The second run starts colder than the first (10⁻⁶): it refines a set
-  // already annealed. The 14 emoji, mean SSIM from 10⁻⁶ / 3·10⁻⁷ / 10⁻⁷:
-  // 1 KB 0.9432 / 0.9420 / 0.9407, 4 KB 0.9798 / 0.9811 / 0.9803; generated
-  // cliparts at 4-6 KB gained up to 0.005 from 10⁻⁶.
-  static constexpr double kSecondRunTemperature = 3e-7;
-
-  static constexpr double kColourStepPerError = 1.2;
-  static constexpr double kAnnealedErrorPerGreedy = 0.4;
-  // Annealed points cost more bytes than greedy ones: they crowd the edges,
-  // where colours change (emoji at 2 and 8 KB: 1.04-1.35 times).
-  static constexpr double kAnnealedBytesPerGreedy = 1.2;
-
-  // 60 a point: at 4 KB on 512 x 512, SSIM within 0.001 of 100 a point in
-  // 60 % of the time (clipart 0.9939 / 0.9948, Kodak 0.345 / 0.353). At
-  // least 90,000: small files are far from converged at 60 a point (the 14
-  // emoji at 1 and 2 KB: SSIM 0.920 / 0.950 at 30,000, 0.926 / 0.954 at
-  // 60,000, 0.928 / 0.959 at 90,000), and each proposal costs more where
-  // the triangles are large, about 5 s an image at 90,000 on one core.
-  static int64_t DefaultProposals(int points) {
-    return std::max<int64_t>(90000, int64_t{60} * points);
-  }
-
-  // A start for the point count of a byte budget in tiles, corrected by
-  // reruns from the sizes measured (version 2 files of 512 x 512 emoji and
-  // Kodak photos take 1.9-2.8 bytes a point).
-  static constexpr double kStartBytesPerPoint = 2.6;
-  // The count a whole image's greedy start is measured at (the constants
-  // below were tuned at it).
-  static constexpr double kGreedyBytesPerPoint = 3.5;
-
-  static int PointsFor(double bytes, int64_t fixed, double per_point) {
-    return std::max(0, static_cast<int>((bytes - static_cast<double>(fixed)) / per_point));
-  }
-
-  static io::PointImage CornersOnly(const cv::Mat& image) {
-    io::PointImage p;
-    p.width = image.cols;
-    p.height = image.rows;
-    for (const auto& [x, y] : {std::pair{0, 0}, {image.cols, 0}, {0, image.rows},
-                               {image.cols, image.rows}}) {
-      io::ColoredPoint c;
-      c.x = x;
-      c.y = y;
-      p.points.push_back(c);
-    }
-    return p;
-  }
-
-  // Grows or shrinks the point set (dpp::ResizePointSet) until the file
-  // lands in [0.97 budget, budget], or else in [0.9 budget, budget], the
-  // window promised: bytes left unused are quality given away. The size is
-  // close to linear in the point count, so each step aims at 0.985 budget
-  // with the bytes per point just measured. Below the window with every
-  // pixel used is fine; above the budget the set shrinks until it fits.
-  // `fixed`: the bytes of the header and corners.
-  Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
-                     const dpp::CompressionOptions& model, const Steps& steps,
-                     dpp::CompressedImage* points, io::PointImage* out, std::string* bytes,
-                     int* resizes) const {
-    const int64_t goal = static_cast<int64_t>(std::ceil(0.97 * budget));
-    // The largest file within the budget so far.
-    dpp::CompressedImage best_points;
-    io::PointImage best_out;
-    std::string best_bytes;
-    for (int step = 0; step < 16; ++step) {
-      const int64_t size = static_cast<int64_t>(bytes->size());
-      if (size <= budget && size >= goal) return Status::Ok();
-      if (size <= budget && size > static_cast<int64_t>(best_bytes.size())) {
-        best_points = *points;
-        best_out = *out;
-        best_bytes = *bytes;
-      }
-      const int n = static_cast<int>(points->points.size()) - 4;
-      const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : 3.5;
-      int target = PointsFor(0.985 * budget, fixed, per_point);
-      if (size > budget) target = std::min(target, n - 1);
-      if (size < goal) target = std::max(target, n + 1);
-      if (target < 0) break;
-      StatusOr<dpp::CompressedImage> resized =
-          dpp::ResizePointSet(image, *points, target, model);
-      if (!resized.ok()) return resized.status();
-      ++*resizes;
-      const bool grew = resized->points.size() > points->points.size();
-      if (size < goal && !grew) break;  // nothing left to add
-      *points = std::move(resized).value();
-      *out = ToPointImage(*points, gray, steps);
-      *bytes = io::EncodePointImage(*out);
-    }
-    const int64_t size = static_cast<int64_t>(bytes->size());
-    if ((size > budget || size < static_cast<int64_t>(best_bytes.size())) && !best_bytes.empty()) {
-      *points = std::move(best_points);
-      *out = std::move(best_out);
-      *bytes = std::move(best_bytes);
-    }
-    if (static_cast<int64_t>(bytes->size()) > budget) {
-      return Internal("could not fit the file in --bytes " + std::to_string(budget) + " (it has " +
-                      std::to_string(bytes->size()) + " bytes); this is a bug, please report it");
-    }
-    return Status::Ok();
-  }
 
   dpp::CompressRunOptions options_;
   TileOptions tiles_;

@@ -199,7 +199,7 @@ StatusOr<std::vector<double>> ScoreResizedTiles(
     const cv::Mat& image, const dpp::CompressedImage& merged, const std::vector<int>& totals,
     const TileOptions& tile_options, const dpp::CompressionOptions& model,
     ParallelExecutor& executor,
-    const std::function<double(const cv::Mat&, const dpp::CompressedImage&, size_t)>& score) {
+    const std::function<TileScore(const cv::Mat&)>& scorer) {
   PARSIMONY_RETURN_IF_ERROR(tile_options.Check());
   const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, tile_options);
   const double n = std::max<double>(1, static_cast<double>(merged.points.size()) - 4);
@@ -213,9 +213,10 @@ StatusOr<std::vector<double>> ScoreResizedTiles(
         }
         std::vector<double> scores;
         const cv::Mat tile_image = image(t.padded);
+        const TileScore score = scorer(tile_image);
         PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
             tile_image, crop, targets, model, [&](dpp::CompressedImage set) {
-              scores.push_back(score(tile_image, set, scores.size()));
+              scores.push_back(score(set, scores.size()));
               return true;
             }));
         return scores;

@@ -53,15 +53,16 @@ StatusOr<models::dpp::CompressedImage> CompressTiled(const cv::Mat& image,
 // each of `totals` (ascending point counts for the whole image), every
 // tile's crop of `merged` grown or shrunk to its share of that count
 // (models::dpp::ResizePointSets on the tile) and scored by
-// `score(tile image, resized crop, index into totals)`; returns each total's
-// scores averaged over the tiles, weighted by their cores' areas. The same
-// for any thread count.
+// `scorer(tile image)(resized crop, index into totals)`, one scorer a tile
+// (what it prepares from the tile's pixels, it prepares once); returns each
+// total's scores averaged over the tiles, weighted by their cores' areas.
+// The same for any thread count.
+using TileScore = std::function<double(const models::dpp::CompressedImage&, size_t)>;
 StatusOr<std::vector<double>> ScoreResizedTiles(
     const cv::Mat& image, const models::dpp::CompressedImage& merged,
     const std::vector<int>& totals, const TileOptions& tiles,
     const models::dpp::CompressionOptions& model, ParallelExecutor& executor,
-    const std::function<double(const cv::Mat&, const models::dpp::CompressedImage&, size_t)>&
-        score);
+    const std::function<TileScore(const cv::Mat&)>& scorer);
 
 }  // namespace parsimony::scheduler
 

@@ -1,0 +1,247 @@
+#include "scheduler/dpp_sizing.h"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <utility>
+
+#include "io/image_metrics.h"
+#include "scheduler/dpp_command.h"
+#include "scheduler/dpp_tiled.h"
+
+namespace parsimony::scheduler {
+namespace {
+
+namespace dpp = models::dpp;
+using Steps = DppSteps;
+
+uint8_t ToByte(double v) {
+  return static_cast<uint8_t>(std::clamp(std::lround(255 * v), 0L, 255L));
+}
+
+// StepsFor: s^2 <= kColourStepPerError * MSE.
+constexpr double kColourStepPerError = 1.2;
+// The colour steps ChooseColourStep tries.
+constexpr int kColourSteps[] = {1, 2, 4, 6, 8, 12, 16, 20, 24, 32, 40};
+
+// (point count, colour step) for each step from `least` up, the count the
+// budget affords at the bytes a point of `points` coded with that step;
+// by count.
+std::vector<std::pair<int, int>> StepCandidates(const dpp::CompressedImage& points,
+                                                bool gray, int64_t budget,
+                                                int64_t fixed, const Steps& least) {
+  const int n = static_cast<int>(points.points.size()) - 4;
+  std::vector<std::pair<int, int>> candidates;
+  for (const int step : kColourSteps) {
+    if (step < least.colour) continue;
+    Steps s = least;
+    s.colour = step;
+    const int64_t size =
+        static_cast<int64_t>(io::EncodePointImage(ToPointImage(points, gray, s)).size());
+    const double per_point =
+        n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+    candidates.emplace_back(PointsFor(0.985 * budget, fixed, per_point), step);
+  }
+  std::sort(candidates.begin(), candidates.end());
+  return candidates;
+}
+
+}  // namespace
+
+io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, const Steps& steps) {
+  io::PointImage out;
+  out.width = points.width;
+  out.height = points.height;
+  out.colour_step = steps.colour;
+  out.positions_per_px = steps.positions_per_px;
+  const int colour_step = steps.colour;
+  // The colours as the decoder will see them, so that what is measured here
+  // (AddQuality) is what the file holds.
+  const auto quantized = [colour_step](double c) {
+    return io::ColourOfIndex(ToByte(c) / colour_step, colour_step);
+  };
+  for (size_t i = 0; i < points.points.size(); ++i) {
+    const auto& c = points.colors[i];
+    io::ColoredPoint p;
+    p.x = points.points[i][0];
+    p.y = points.points[i][1];
+    p.r = quantized(gray ? c[0] : c[2]);
+    p.g = quantized(gray ? c[0] : c[1]);
+    p.b = quantized(c[0]);
+    out.points.push_back(p);
+  }
+  return out;
+}
+
+cv::Mat EightBit(const cv::Mat& image) {
+  if (image.depth() == CV_8U) return image;
+  cv::Mat out;
+  image.convertTo(out, CV_8U, image.depth() == CV_16U ? 1.0 / 257 : 255.0);
+  return out;
+}
+
+cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const Steps& steps,
+                  int channels) {
+  bool file_gray = gray;
+  return dpp::RenderPoints(FromPointImage(ToPointImage(points, gray, steps), &file_gray),
+                           channels, 1.0);
+}
+
+double AutoPositionStep(const cv::Mat& image, int max_points) {
+  if (max_points < 0) return 0.25;
+  const double spacing = std::sqrt(double(image.total()) / std::max(1, max_points));
+  return spacing >= 6 ? 0.5 : 0.25;
+}
+
+Steps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
+               const dpp::CompressionOptions& model, bool sized, int colour_step,
+               double error_scale) {
+  Steps steps;
+  steps.positions_per_px = static_cast<int>(std::lround(1 / model.position_step_px));
+  if (colour_step > 0) {
+    steps.colour = colour_step;
+  } else if (sized) {
+    const cv::Mat reference = EightBit(image);
+    const cv::Mat decoded = dpp::RenderPoints(points, image.channels(), 1.0);
+    const double mse = error_scale * cv::norm(reference, decoded, cv::NORM_L2SQR) /
+                       (static_cast<double>(image.total()) * image.channels());
+    while (steps.colour < 16 && 4.0 * steps.colour * steps.colour <= kColourStepPerError * mse) {
+      steps.colour *= 2;
+    }
+  }
+  return steps;
+}
+StatusOr<ColourStepChoice> ChooseColourStep(const cv::Mat& image, bool gray, int64_t budget,
+                                            int64_t fixed,
+                                            const dpp::CompressionOptions& model,
+                                            const dpp::CompressedImage& points,
+                                            const Steps& least) {
+  const std::vector<std::pair<int, int>> candidates =
+      StepCandidates(points, gray, budget, fixed, least);
+  std::vector<int> targets;
+  for (const auto& [target, step] : candidates) targets.push_back(target);
+  const io::SsimReference ssim_of(EightBit(image));
+  ColourStepChoice best;
+  double best_ssim = -2;
+  size_t i = 0;
+  bool worse = false;
+  PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
+      image, points, targets, model, [&](dpp::CompressedImage set) {
+        Steps s = least;
+        s.colour = candidates[i++].second;
+        const double ssim = ssim_of.Score(DecodedAs(set, gray, s, image.channels()));
+        if (ssim > best_ssim) {
+          best_ssim = ssim;
+          best.steps = s;
+          best.points = std::move(set);
+        } else {
+          worse = true;
+        }
+        // SSIM against the step rises to one peak and falls: the first
+        // candidate below the best ends the search, before the larger
+        // sets, which cost most (waiting for two below cost 0.5 s more
+        // on a 4 KB clipart, for the same file).
+        return !worse;
+      }));
+  return best;
+}
+
+StatusOr<std::pair<Steps, int>> ChooseColourStepTiled(const cv::Mat& image, bool gray,
+                                                      int64_t budget, int64_t fixed,
+                                                      const dpp::CompressionOptions& model,
+                                                      const dpp::CompressedImage& points,
+                                                      const Steps& least,
+                                                      const TileOptions& tiles,
+                                                      ParallelExecutor& executor) {
+  const std::vector<std::pair<int, int>> candidates =
+      StepCandidates(points, gray, budget, fixed, least);
+  std::vector<int> totals;
+  for (const auto& [total, step] : candidates) totals.push_back(total);
+  StatusOr<std::vector<double>> scores = ScoreResizedTiles(
+      image, points, totals, tiles, model, executor,
+      [&](const cv::Mat& tile) -> TileScore {
+        auto reference = std::make_shared<io::SsimReference>(EightBit(tile));
+        return [&, reference, channels = tile.channels()](const dpp::CompressedImage& set,
+                                                          size_t i) {
+          Steps s = least;
+          s.colour = candidates[i].second;
+          return reference->Score(DecodedAs(set, gray, s, channels));
+        };
+      });
+  if (!scores.ok()) return scores.status();
+  const size_t best = static_cast<size_t>(
+      std::max_element(scores->begin(), scores->end()) - scores->begin());
+  Steps s = least;
+  s.colour = candidates[best].second;
+  return std::pair<Steps, int>{s, candidates[best].first};
+}
+
+int64_t DefaultProposals(int points) {
+  return std::max<int64_t>(90000, int64_t{60} * points);
+}
+
+int PointsFor(double bytes, int64_t fixed, double per_point) {
+  return std::max(0, static_cast<int>((bytes - static_cast<double>(fixed)) / per_point));
+}
+
+io::PointImage CornersOnly(const cv::Mat& image) {
+  io::PointImage p;
+  p.width = image.cols;
+  p.height = image.rows;
+  for (const auto& [x, y] : {std::pair{0, 0}, {image.cols, 0}, {0, image.rows},
+                             {image.cols, image.rows}}) {
+    io::ColoredPoint c;
+    c.x = x;
+    c.y = y;
+    p.points.push_back(c);
+  }
+  return p;
+}
+
+Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
+                   const dpp::CompressionOptions& model, const Steps& steps,
+                   dpp::CompressedImage* points, io::PointImage* out, std::string* bytes,
+                   int* resizes) {
+  const int64_t goal = static_cast<int64_t>(std::ceil(0.97 * budget));
+  // The largest file within the budget so far.
+  dpp::CompressedImage best_points;
+  io::PointImage best_out;
+  std::string best_bytes;
+  for (int step = 0; step < 16; ++step) {
+    const int64_t size = static_cast<int64_t>(bytes->size());
+    if (size <= budget && size >= goal) return Status::Ok();
+    if (size <= budget && size > static_cast<int64_t>(best_bytes.size())) {
+      best_points = *points;
+      best_out = *out;
+      best_bytes = *bytes;
+    }
+    const int n = static_cast<int>(points->points.size()) - 4;
+    const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : 3.5;
+    int target = PointsFor(0.985 * budget, fixed, per_point);
+    if (size > budget) target = std::min(target, n - 1);
+    if (size < goal) target = std::max(target, n + 1);
+    if (target < 0) break;
+    StatusOr<dpp::CompressedImage> resized =
+        dpp::ResizePointSet(image, *points, target, model);
+    if (!resized.ok()) return resized.status();
+    ++*resizes;
+    const bool grew = resized->points.size() > points->points.size();
+    if (size < goal && !grew) break;  // nothing left to add
+    *points = std::move(resized).value();
+    *out = ToPointImage(*points, gray, steps);
+    *bytes = io::EncodePointImage(*out);
+  }
+  const int64_t size = static_cast<int64_t>(bytes->size());
+  if ((size > budget || size < static_cast<int64_t>(best_bytes.size())) && !best_bytes.empty()) {
+    *points = std::move(best_points);
+    *out = std::move(best_out);
+    *bytes = std::move(best_bytes);
+  }
+  if (static_cast<int64_t>(bytes->size()) > budget) {
+    return Internal("could not fit the file in --bytes " + std::to_string(budget) + " (it has " +
+                    std::to_string(bytes->size()) + " bytes); this is a bug, please report it");
+  }
+  return Status::Ok();
+}
+
+}  // namespace parsimony::scheduler
