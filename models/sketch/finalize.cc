@@ -11,6 +11,7 @@
 
 #include <ceres/ceres.h>
 #include <opencv2/imgproc.hpp>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Sparse>
 #include <glog/logging.h>
 
@@ -23,6 +24,7 @@ struct Work {
   std::vector<Vec2> pts;
   std::vector<double> w;
   std::vector<double> t;
+  std::vector<double> thickness;  // of the stroke at each of pts
   int degree = 3;
   int start_node = -1, end_node = -1;
   bool frozen = false;
@@ -41,6 +43,7 @@ void Gather(const TopoGraph& graph, const HyperEdge& h, double max_thickness, Wo
       const int idx = h.edges[i].reversed ? n - 1 - j : j;
       if (i > 0 && j == 0) continue;  // the shared node pixel
       w->pts.push_back(e.pixels.points[idx]);
+      w->thickness.push_back(e.pixels.thickness[idx]);
       w->w.push_back(PixelWeight(e.pixels.thickness[idx], max_thickness) * trim[idx]);
     }
     w->segments.push_back(h.edges[i].edge);
@@ -176,9 +179,149 @@ double NearestParameter(const Bezier& c, const Vec2& p) {
   return best_t;
 }
 
+// Strokes up to this thickness (the skeleton's, px) get their junctions
+// where their arms' lines meet (JunctionPoints).
+constexpr double kMaxJunctionArmWidthPx = 11;
+
+// The straight line an arm of a junction follows: through `centre` along
+// `direction` (unit).
+struct Arm {
+  Vec2 centre, direction;
+  double width = 1;  // the stroke's, past the node
+};
+
+// The arm of w's pixels leaving the node at `node_position` from pixel
+// index `from` in steps of `step` (+1 or -1): the pixels past the node's
+// blob (the skeleton bends within about a stroke width of a junction),
+// over a few widths, fitted by a line. False when too few pixels remain.
+bool ArmOf(const Work& w, const Vec2& node_position, int from, int step, Arm* arm) {
+  const int n = static_cast<int>(w.pts.size());
+  // The node's thickness is the diameter of the disc inscribed where the
+  // strokes meet; the skeleton bends inside it.
+  const double blob = std::max(1.0, w.thickness[std::clamp(from, 0, n - 1)]);
+  const double skip = std::max(2.0, 0.6 * blob) + 1;
+  std::vector<double> widths;
+  for (int i = from; i >= 0 && i < n; i += step) {
+    const double d = (w.pts[i] - node_position).norm();
+    if (d > skip + 2 * blob) break;
+    if (d >= skip) widths.push_back(w.thickness[i]);
+  }
+  if (widths.empty()) return false;
+  std::nth_element(widths.begin(), widths.begin() + widths.size() / 2, widths.end());
+  const double reach = skip + std::max(5.0, 2.0 * widths[widths.size() / 2]);
+  std::vector<Vec2> line;
+  for (int i = from; i >= 0 && i < n; i += step) {
+    const double d = (w.pts[i] - node_position).norm();
+    if (d > reach) break;
+    if (d >= skip) line.push_back(w.pts[i]);
+  }
+  if (line.size() < 4) return false;
+  Vec2 c = Vec2::Zero();
+  for (const Vec2& p : line) c += p;
+  c /= static_cast<double>(line.size());
+  Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+  for (const Vec2& p : line) cov += (p - c) * (p - c).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov);
+  // A straight run: the spread across is small beside the spread along.
+  if (eig.eigenvalues()(0) > 0.1 * eig.eigenvalues()(1)) return false;
+  arm->centre = c;
+  arm->direction = eig.eigenvectors().col(1);
+  arm->width = widths[widths.size() / 2];
+  return true;
+}
+
+// Where the strokes meeting at each junction (a node with three arms or
+// more: curve ends there, two for a curve passing through) actually meet:
+// the point nearest, in least squares, to the straight lines their pixels
+// follow just outside the node's blob. The skeleton's junction is not that
+// point: at an oblique T it slides along the host toward the obtuse side,
+// and at a shallow X the two lines' skeletons merge over a length. Nodes
+// whose arms are not straight, nearly parallel, or whose point lies far
+// from the skeleton's keep the joint fit's.
+std::map<int, Vec2> JunctionPoints(const TopoGraph& graph, const std::vector<Work>& works) {
+  std::map<int, std::vector<Arm>> arms;
+  std::map<int, int> count;
+  auto add = [&](int v, const Work& w, int from, int step) {
+    ++count[v];
+    Arm a;
+    if (ArmOf(w, graph.nodes[v].position, from, step, &a)) arms[v].push_back(a);
+  };
+  for (const Work& w : works) {
+    if (w.pts.size() < 2) continue;
+    const int n = static_cast<int>(w.pts.size());
+    add(w.start_node, w, 0, 1);
+    add(w.end_node, w, n - 1, -1);
+    for (int joint : w.joints) {
+      const Vec2 at = graph.nodes[joint].position;
+      int k = 0;
+      for (int i = 1; i < n; ++i) {
+        if ((w.pts[i] - at).squaredNorm() < (w.pts[k] - at).squaredNorm()) k = i;
+      }
+      add(joint, w, k, 1);
+      add(joint, w, k, -1);
+    }
+  }
+  std::map<int, Vec2> out;
+  for (const auto& [v, list] : arms) {
+    if (count[v] < 3 || static_cast<int>(list.size()) < count[v]) continue;
+    Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d b = Eigen::Vector2d::Zero();
+    for (const Arm& arm : list) {
+      const Eigen::Matrix2d across =
+          Eigen::Matrix2d::Identity() - arm.direction * arm.direction.transpose();
+      a += across;
+      b += across * arm.centre;
+    }
+    // Nearly parallel arms leave the point along them undetermined.
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(a);
+    if (eig.eigenvalues()(0) < 0.05 * list.size()) continue;
+    const Vec2 p = a.ldlt().solve(b);
+    // The lines must meet near one point: curved arms do not.
+    double width = 0, spread = 0;
+    for (const Arm& arm : list) {
+      const Vec2 off = p - arm.centre;
+      const double across = off.x() * arm.direction.y() - off.y() * arm.direction.x();
+      spread += across * across;
+      width = std::max(width, arm.width);
+    }
+    spread = std::sqrt(spread / list.size());
+    if (spread > 0.1 * width + 0.5) continue;
+    // Wider strokes: arms of a few widths reach where the strokes curve,
+    // and their lines miss the junction (without this bound, drawings of
+    // 14-24 px lost up to 0.21 of their junctions within 2 px; docs/sketch.md).
+    if (width > kMaxJunctionArmWidthPx) continue;
+    if ((p - graph.nodes[v].position).norm() <= std::max(3.0, 1.5 * width)) out[v] = p;
+  }
+  return out;
+}
+
+// Ends at a junction with no curve passing through it pinned to the point
+// the strokes meet at (JunctionPoints), their other ends where they are.
+void PinJunctionEnds(const std::map<int, Vec2>& points, const std::set<int>& passed,
+                     std::vector<Work>* works) {
+  for (Work& w : *works) {
+    if (w.frozen) continue;
+    const auto s = points.find(w.start_node);
+    const auto e = points.find(w.end_node);
+    const bool pin_s = s != points.end() && !passed.count(w.start_node);
+    const bool pin_e = e != points.end() && !passed.count(w.end_node);
+    if (!pin_s && !pin_e) continue;
+    const Vec2 start = pin_s ? s->second : w.curve.front();
+    const Vec2 end = pin_e ? e->second : w.curve.back();
+    for (int i = 0; i < 2; ++i) {
+      w.curve = FitPoints(w.pts, w.w, w.t, w.degree, &start, &end, nullptr);
+      Reparametrize(w.curve, w.pts, &w.t);
+    }
+    w.curve = FitPoints(w.pts, w.w, w.t, w.degree, &start, &end, nullptr);
+  }
+}
+
 // Constraint 2 of 4.2.3: ends at a node that another curve passes through
-// are placed on that curve, at the t minimizing their fitting error.
-void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
+// are placed on that curve: at its point nearest where the strokes meet
+// (JunctionPoints) when that is known, else at the t minimizing their
+// fitting error.
+void AttachTJunctions(const TopoGraph& graph, const std::map<int, Vec2>& meet,
+                      std::vector<Work>* works) {
   std::map<int, std::vector<std::pair<int, int>>> ends;  // node -> (curve, 0/1)
   std::map<int, std::vector<int>> passing;               // node -> curves
   for (size_t h = 0; h < works->size(); ++h) {
@@ -199,7 +342,8 @@ void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
     }
     if (movable.empty()) continue;
     const Bezier host = (*works)[it->second.front()].curve;
-    const double t0 = NearestParameter(host, graph.nodes[v].position);
+    const auto m = meet.find(v);
+    const double t0 = NearestParameter(host, m != meet.end() ? m->second : graph.nodes[v].position);
     // Each candidate point pins the moving ends; the other end of each
     // moving curve stays where the joint solve put it.
     auto cost = [&](double t, bool commit) {
@@ -217,6 +361,10 @@ void AttachTJunctions(const TopoGraph& graph, std::vector<Work>* works) {
       }
       return total;
     };
+    if (m != meet.end()) {
+      cost(t0, true);
+      continue;
+    }
     double lo = std::max(0.0, t0 - 0.15), hi = std::min(1.0, t0 + 0.15);
     const double phi = 0.5 * (std::sqrt(5.0) - 1);
     double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
@@ -401,7 +549,14 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
     }
     SolveShared(&works);
   }
-  if (options.attach_t_junctions) AttachTJunctions(graph, &works);
+  std::map<int, Vec2> meet;
+  if (options.connect_ends && options.meet_at_junctions) {
+    meet = JunctionPoints(graph, works);
+    std::set<int> passed;
+    for (const Work& w : works) passed.insert(w.joints.begin(), w.joints.end());
+    PinJunctionEnds(meet, passed, &works);
+  }
+  if (options.attach_t_junctions) AttachTJunctions(graph, meet, &works);
   if (options.tangent_continuity) AlignTangents(&works, options.tangent_angle_deg);
 
   std::vector<FinalCurve> out;

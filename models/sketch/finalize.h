@@ -26,6 +26,10 @@ struct FinalizeOptions {
   bool connect_ends = true;
   // Put ends that meet the middle of another curve on that curve.
   bool attach_t_junctions = true;
+  // Junction ends pinned where the strokes' arms meet (their lines just
+  // outside the skeleton's junction blob), not where the skeleton's
+  // branches do; needs connect_ends.
+  bool meet_at_junctions = true;
   // Align the tangents of successive curves closer than this to collinear.
   bool tangent_continuity = false;
   double tangent_angle_deg = 30;

@@ -395,5 +395,63 @@ TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
   EXPECT_EQ(kept_at_095, 0);
 }
 
+// Issue 12: junctions where the strokes meet, on chains of two pieces (T,
+// Y and X junctions, oblique ones included), five seeds a width. A true
+// junction counts when two output curves pass within the radius. Before
+// junction ends were pinned where the strokes' arms meet (FinalizeOptions.
+// meet_at_junctions): 3 px 0.67 / 0.83 within 2 / 4 px, 6 px 0.55 / 0.68.
+// The issue asks 0.9 within 2 px; these bounds hold what is reached.
+struct JunctionHits {
+  int total = 0, within2 = 0, within4 = 0;
+};
+
+JunctionHits MeasureJunctions(int width, bool verbose) {
+  JunctionHits hits;
+  for (uint64_t seed : {61, 62, 63, 64, 65}) {
+    DrawingOptions o = Base(seed);
+    o.num_curves = 12;
+    o.thickness = width;
+    o.max_pieces = 2;
+    const Drawing d = GenerateDrawing(o);
+    SerialExecutor executor;
+    auto result = VectorizeSketch(d.image, SketchOptions(), SketchConstraints(), executor);
+    EXPECT_TRUE(result.ok()) << result.status().ToString();
+    if (!result.ok()) continue;
+    std::vector<Bezier> curves;
+    for (const auto& c : result->curves) curves.push_back(c.curve);
+    for (const auto& j : d.junctions) {
+      ++hits.total;
+      const bool in2 = JunctionRecall({j}, curves, 2.0) > 0;
+      hits.within2 += in2;
+      hits.within4 += JunctionRecall({j}, curves, 4.0) > 0;
+      if (!in2 && verbose) {
+        std::printf("  width %d seed %d: %c at (%.1f, %.1f) missed\n", width, int(seed), j.type,
+                    j.position.x(), j.position.y());
+      }
+    }
+  }
+  std::printf("width %d px: %d junctions, within 2 px %.2f, within 4 px %.2f\n", width, hits.total,
+              double(hits.within2) / hits.total, double(hits.within4) / hits.total);
+  return hits;
+}
+
+class JunctionsOnChainsTest : public ::testing::TestWithParam<int> {};
+
+TEST_P(JunctionsOnChainsTest, WhereTheStrokesMeet) {
+  const JunctionHits hits = MeasureJunctions(GetParam(), true);
+  ASSERT_GT(hits.total, 15);
+  // Measured: 3 px 0.83 / 0.96, 6 px 0.73 / 0.91.
+  EXPECT_GE(hits.within2, (GetParam() <= 3 ? 0.8 : 0.7) * hits.total);
+  EXPECT_GE(hits.within4, 0.9 * hits.total);
+}
+
+INSTANTIATE_TEST_SUITE_P(Widths, JunctionsOnChainsTest, ::testing::Values(3, 6));
+
+// The table in docs/BENCHMARKS.md, every width (not run by default: wider
+// strokes are far from the issue's figures yet).
+TEST(JunctionsOnChainsTable, DISABLED_ByWidth) {
+  for (int width : {3, 6, 10, 14, 18, 24}) MeasureJunctions(width, false);
+}
+
 }  // namespace
 }  // namespace parsimony::models::sketch
