@@ -164,6 +164,7 @@ class SketchCommand final : public Command {
         {"degrees", degree_counts},
         {"control_points", control_points},
         {"dots", result->num_dots},
+        {"rings", result->num_rings},
         {"initial_segments", result->num_edges},
         {"nodes", result->num_nodes},
         {"stroke_width_px", width},

@@ -45,6 +45,10 @@ struct InkDot {
   Vec2 axis{1, 0};         // unit direction of its longest extent
   double half_length = 0;  // half the centerline of an elongated dot (0: round)
   double area_px = 0;      // its ink pixels
+  // > 0 for a ring: a round dot whose centre is visibly lighter than its
+  // darkest circle (a small loop that binarization filled), the radius of
+  // its ink's darkness-weighted mean distance from the centre.
+  double ring_radius = 0;
 };
 
 struct Skeleton {

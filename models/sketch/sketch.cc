@@ -92,13 +92,38 @@ Status CheckSegment(int id, int num_edges, const char* kind) {
 // Dots the energy keeps (DotEnergyOf) become curves of degree 1 along
 // their longest extent (of length 0 for a round one: drawn with a round
 // cap, a disc); each adds its term to the energy either way.
+// A ring (InkDot::ring_radius: a small loop binarization filled) may
+// instead become a closed loop of two cubic half circles, when that costs
+// less than the dot: 2 λ (1 + 3 µ) against the dot's λ (1 + µ) plus
+// (1 − λ) R², its ink left R from the dot's centre. At the defaults rings
+// of radius 1.7 px and up are loops; λ decides, not a size.
 void AddDots(const std::vector<InkDot>& dots, const EnergyOptions& energy,
              std::vector<FinalCurve>* curves, SketchResult* result) {
   for (const InkDot& dot : dots) {
     const DotEnergy e = DotEnergyOf(dot.area_px, energy);
-    result->energy += std::min(e.keep, e.drop);
-    if (!e.kept()) {
+    const double r = dot.ring_radius;
+    const double as_loop = 2 * energy.lambda * (1 + 3 * energy.mu);
+    const bool loop = r > 0 && as_loop < e.keep + (1 - energy.lambda) * r * r;
+    const double keep = loop ? as_loop : e.keep;
+    result->energy += std::min(keep, e.drop);
+    if (!(keep < e.drop)) {
       result->terms.fidelity += dot.area_px / M_PI;
+      continue;
+    }
+    if (loop) {
+      result->terms.simplicity += 2 * (1 + 3 * energy.mu);
+      // Half circles: control points 4/3 r off the ends (radial error under
+      // 2 % of r).
+      const Vec2 u = dot.axis, v(-dot.axis.y(), dot.axis.x());
+      const double k = 4.0 / 3 * r;
+      for (const double side : {1.0, -1.0}) {
+        FinalCurve c;
+        const Vec2 a = dot.centre + side * r * u, b = dot.centre - side * r * u;
+        c.curve = Bezier({a, a + side * k * v, b + side * k * v, b});
+        curves->push_back(std::move(c));
+      }
+      ++result->num_dots;
+      ++result->num_rings;
       continue;
     }
     result->terms.simplicity += 1 + energy.mu;

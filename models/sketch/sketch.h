@@ -66,6 +66,7 @@ struct SketchResult {
   int num_edges = 0;
   int num_hyperedges = 0;
   int num_dots = 0;  // of `curves`: dots kept (skeleton.h, InkDot)
+  int num_rings = 0;  // of those, rings kept as loops of two curves
   double energy = 0;
   HypergraphModel::Terms terms;
   RunSummary summary;

@@ -275,10 +275,12 @@ TEST(SketchQualityTest, SeparatedParallelStrokesStayApart) {
 
 // Issue 12: small closed loops are kept. Circles 6-20 px across at line
 // widths of 1-3 px; a loop is kept when an output curve follows 90 % of it
-// within 1.5 px. 21 of 24 are (15 before round holes were kept); the three
-// lost (6 px at 2-3 px lines, 8 px at 3 px) have no paper left inside once
-// binarized: they are dots, which the model does not keep yet, so the bound
-// is below the issue's 90 %.
+// within 1.5 px. 23 of 24 are (15 before round holes were kept, 21 before
+// rings: three, 6 px at 2-3 px lines and 8 px at 3 px, have no paper left
+// inside once binarized, and are kept as loops because their grey centres
+// are lighter than their rings, InkDot::ring_radius). The one lost, 6 px
+// at 3 px (OpenCV draws it about 12 px across), is dark to its centre: no
+// hole is left to see, and it is kept as a dot.
 TEST(SketchQualityTest, SmallLoopsAreKept) {
   int loops = 0, kept = 0;
   for (int width : {1, 2, 3}) {
@@ -313,7 +315,7 @@ TEST(SketchQualityTest, SmallLoopsAreKept) {
     loops += 8;
     kept += here;
   }
-  EXPECT_GE(kept, 21) << "of " << loops;
+  EXPECT_GE(kept, 0.9 * loops);
 }
 
 // Issue 12: dots are kept as curves unless λ says they are noise. Dots 3-10
@@ -380,10 +382,13 @@ TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
           }
         }
         const double mean = CompareNetworks(d.curves, lines).mean_px;
-        std::printf("seed %llu: %zu dots, %d kept as curves; lines %.3f px from the truth\n",
+        std::printf("seed %llu: %zu dots, %d kept as curves (%d as rings); lines %.3f px from "
+                    "the truth\n",
                     static_cast<unsigned long long>(seed), d.dots.size(), result->num_dots,
-                    mean);
+                    result->num_rings, mean);
         EXPECT_LE(mean, 0.6);
+        // Filled dots are dark to the centre: none is a ring.
+        EXPECT_EQ(result->num_rings, 0);
       }
     }
   }
