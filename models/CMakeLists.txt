@@ -12,6 +12,7 @@ add_library(parsimony_models STATIC
   dpp/compression_steps.cc
   dpp/curves.cc
   dpp/contour.cc
+  dpp/contour_refine.cc
   dpp/image_stats.cc
   dpp/lines.cc
   dpp/process.cc

@@ -58,6 +58,10 @@ class DppContourCommand final : public Command {
     flags.AddBool("anywhere", &options_.model.scribbles.anywhere,
                   "the object may be anywhere its colours are, also where no blue stroke "
                   "reaches (the thesis); by default only what the blue strokes touch");
+    flags.AddInt("refine-band", &options_.model.refine.band_px,
+                 "the outline is refined by a graph cut (GrabCut) over the pixels within this "
+                 "many px of it, to follow the image's edges; 0 keeps the Delaunay polygon",
+                 Bounds::Closed(0, 1000), "RefineOptions.band_px");
     flags.AddString("color-model", &color_model_,
                     "mixture (a Gaussian mixture per scribble colour class) or nearest (the "
                     "thesis: nearest scribbled colour after an 11 px mean filter)");

@@ -62,6 +62,7 @@ Status ContourOptions::Check() const {
     err << "ContourOptions.length_b_fraction = " << length_b_fraction << " must be in (0, 1)";
   } else {
     PARSIMONY_RETURN_IF_ERROR(scribbles.Check());
+    PARSIMONY_RETURN_IF_ERROR(refine.Check());
     ProcessOptions p = process;
     p.face_marks = true;
     p.edge_marks = false;
@@ -569,6 +570,23 @@ StatusOr<ContourResult> ExtractContour(const cv::Mat& image, const cv::Mat& scri
   ContourResult out;
   out.rings = ChainObjectBoundary(process);
   out.mask = RasterizeObject(process, image.cols, image.rows);
+  if (options.model.refine.band_px > 0) {
+    const int t = options.model.scribbles.tolerance;
+    cv::Mat object(image.size(), CV_8UC1, cv::Scalar(0)), background = object.clone();
+    for (int y = 0; y < image.rows; ++y) {
+      const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
+      for (int x = 0; x < image.cols; ++x) {
+        if (IsObjectStroke(s[x], t)) object.at<uint8_t>(y, x) = 255;
+        if (IsBackgroundStroke(s[x], t)) background.at<uint8_t>(y, x) = 255;
+      }
+    }
+    out.mask = RefineObjectMask(image, out.mask, object, background,
+                                options.model.scribbles.anywhere, options.model.refine);
+    // α trades fidelity for simplicity in the traced polygon too: the
+    // tolerance grows as √(α / 0.05), 1 px at the default α.
+    out.rings = RingsOfMask(out.mask, options.model.refine.tolerance_px *
+                                          std::sqrt(options.model.alpha / 0.05));
+  }
   std::set<std::pair<double, double>> vertices;
   for (const Polyline& r : out.rings) {
     for (const Vec2& p : r.points) vertices.insert({p.x(), p.y()});

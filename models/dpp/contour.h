@@ -42,6 +42,7 @@
 #include "engine/status.h"
 #include "engine/summary.h"
 #include "engine/tempering.h"
+#include "models/dpp/contour_refine.h"
 #include "models/dpp/image_stats.h"
 #include "models/dpp/process.h"
 
@@ -102,6 +103,11 @@ struct ContourOptions {
   // the count well below it (30-90 points on a 320 x 240 scene), so it
   // seldom binds.
   ProcessOptions process = DefaultProcess();
+  // The outline refined to the pixels near it (contour_refine.h). On the
+  // BSDS photos mean IoU 0.752 for the process' polygons, 0.853 refined in
+  // a band of 25 px; 0.782 at 4 px, 0.795 at 8, 0.816 at 15
+  // (docs/BENCHMARKS.md).
+  RefineOptions refine;
 
   Status Check() const;
   static ProcessOptions DefaultProcess();

@@ -383,4 +383,57 @@ TEST(ContourQualityTest, OnlyTheMarkedObjectIsOutlined) {
 }
 
 }  // namespace
+// The refinement (contour_refine.h): an object whose outline has 48 teeth
+// 5 px deep, on noisy colours, which a polygon of a few dozen vertices
+// cannot follow and a cut over the pixels near it can. Measured: IoU 0.918
+// for the process' polygon (116 vertices), 0.983 refined (211). Both are
+// judged as drawn: the rings rasterized, not the masks.
+TEST(ContourQualityTest, TheRefinedOutlineFollowsADetailedEdge) {
+  ContourScene scene;
+  const int w = 240, h = 200;
+  scene.mask = cv::Mat(h, w, CV_8UC1, cv::Scalar(0));
+  std::vector<cv::Point> outline;
+  for (int k = 0; k < 480; ++k) {
+    const double a = 2 * M_PI * k / 480;
+    const double r = 60 + 5 * (((k / 5) % 2) ? 1 : -1);  // 48 square teeth
+    outline.emplace_back(cvRound(120 + r * std::cos(a)), cvRound(100 + r * std::sin(a)));
+  }
+  cv::fillPoly(scene.mask, std::vector<std::vector<cv::Point>>{outline}, cv::Scalar(255));
+  scene.image = cv::Mat(h, w, CV_8UC3, cv::Scalar(70, 140, 90));
+  scene.image.setTo(cv::Scalar(190, 100, 160), scene.mask);
+  cv::Mat noise(h, w, CV_16SC3);
+  cv::RNG rng(7);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 12);
+  cv::Mat image16;
+  scene.image.convertTo(image16, CV_16SC3);
+  image16 += noise;
+  image16.convertTo(scene.image, CV_8UC3);
+  scene.scribbles = cv::Mat(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::line(scene.scribbles, {90, 100}, {150, 100}, cv::Scalar(255, 0, 0), 3);
+  cv::circle(scene.scribbles, {120, 100}, 85, cv::Scalar(0, 0, 255), 3);
+  const auto drawn_iou = [&](const ContourResult& r) {
+    cv::Mat drawn(h, w, CV_8UC1, cv::Scalar(0));
+    std::vector<std::vector<cv::Point>> polys;
+    for (const Polyline& ring : r.rings) {
+      std::vector<cv::Point> p;
+      for (const Vec2& v : ring.points) p.emplace_back(cvRound(v.x() * 16), cvRound(v.y() * 16));
+      polys.push_back(p);
+    }
+    // Pixel centres at +0.5: shift by half a pixel, 4 fractional bits.
+    cv::fillPoly(drawn, polys, cv::Scalar(255), cv::LINE_8, 4, cv::Point(-8, -8));
+    return parsimony::testing::MaskIoU(scene.mask, drawn);
+  };
+  ContourRunOptions plain = Quick();
+  plain.model.refine.band_px = 0;
+  const Outcome before = Extract(scene, plain, "teeth_polygon");
+  const Outcome after = Extract(scene, Quick(), "teeth_refined");
+  const double iou_before = drawn_iou(before.result), iou_after = drawn_iou(after.result);
+  std::printf("teeth: drawn IoU %.4f (%d vertices) -> %.4f refined (%d vertices)\n", iou_before,
+              before.result.num_vertices, iou_after, after.result.num_vertices);
+  EXPECT_GE(iou_after, 0.97);
+  EXPECT_GE(iou_after, iou_before + 0.02);
+  ASSERT_EQ(after.result.rings.size(), 1u);
+  EXPECT_GT(SignedArea(after.result.rings[0]), 0);
+}
+
 }  // namespace parsimony::models::dpp
