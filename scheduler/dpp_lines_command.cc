@@ -20,6 +20,7 @@ namespace dpp = models::dpp;
 class DppLinesCommand final : public Command {
  public:
   void RegisterFlags(FlagParser& flags) override {
+    flags_ = &flags;  // outlives every Run: it is the command line's parser
     flags.AddDouble("alpha", &options_.run.model.alpha,
                     "prior against fidelity: higher gives fewer, longer lines", Bounds::Open(0, 1),
                     "LineNetworkOptions.alpha");
@@ -30,9 +31,10 @@ class DppLinesCommand final : public Command {
                     "the widest line half-width in px looked for", Bounds::Closed(0.5, 256),
                     "LineNetworkOptions.band_px");
     flags.AddString("polarity", &polarity_,
-                    "the lines looked for: dark, light, either (default), or auto (the "
-                    "opposite of the image's median grey); one polarity keeps the gaps between "
-                    "wide lines (with a larger --band) from reading as lines");
+                    "the lines looked for: dark, light, either, or auto (the opposite of the "
+                    "image's median grey); one polarity keeps the gaps between wide lines "
+                    "(with a larger --band) from reading as lines (default: either, auto for "
+                    "images larger than --tile)");
     flags.AddDouble("min-edge-px", &options_.run.model.length_b_px,
                     "edges shorter than about half this length in px pay the short-edge prior: "
                     "lower follows tighter curves and keeps shorter branches, higher ignores "
@@ -49,13 +51,13 @@ class DppLinesCommand final : public Command {
     flags.AddInt("coarse", &options_.coarse_factor,
                  "0: one pass; F >= 2: passes at 1/F, ... 1/4, 1/2 of the size find lines "
                  "wider than --band (best with --polarity auto, light or dark), added where "
-                 "nothing was found before",
+                 "nothing was found before (default: 0, 4 for images larger than --tile)",
                  Bounds::Closed(0, 64), "TiledLineOptions.coarse_factor");
     flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the SVG lines in px",
                     Bounds::OpenClosed(0, 1000));
   }
   Status CheckOptions() const override {
-    if (!ParsePolarity().has_value()) {
+    if (!ParsePolarity(polarity_).has_value()) {
       return InvalidArgument("option --polarity expects dark, light, either or auto, got '" +
                              polarity_ + "'");
     }
@@ -65,7 +67,20 @@ class DppLinesCommand final : public Command {
     StatusOr<io::LoadedImage> image = LoadJobImage(ctx.input, ctx.load);
     if (!image.ok()) return image.status();
     TiledLineOptions o = options_;
-    o.run.model.polarity = *ParsePolarity();
+    // Images in tiles are scans and photos of a page or a leaf, where the
+    // widest lines (a midrib, 13 px on the 12.5 MP leaf) exceed the band:
+    // the coarse passes find them, and one polarity keeps the cells between
+    // the veins from reading as lines at those scales (the leaf: with both
+    // defaults, recall on its widest veins 0.915 / 0.948 at 3 px, 78 s at 2
+    // threads, against 0.109 / 0.056 in 74 s with neither; with --coarse 4
+    // and either polarity 0.736 / 0.649 at precision 0.841;
+    // docs/BENCHMARKS.md).
+    const bool in_tiles =
+        image->pixels.cols > o.tiles.tile_px || image->pixels.rows > o.tiles.tile_px;
+    std::string polarity = polarity_;
+    if (in_tiles && !flags_->WasSet("polarity")) polarity = "auto";
+    if (in_tiles && !flags_->WasSet("coarse")) o.coarse_factor = 4;
+    o.run.model.polarity = *ParsePolarity(polarity);
     o.run.anneal.seed = ctx.seed;
     o.run.anneal.image_id = ctx.image_id;
     JobMonitor* monitor = ctx.monitor;
@@ -113,7 +128,8 @@ class DppLinesCommand final : public Command {
         {"points", network.num_points},
         {"length_px", length},
         {"alpha", o.run.model.alpha},
-        {"polarity", polarity_},
+        {"polarity", polarity},
+        {"coarse", o.coarse_factor},
         {"tiles", tiled->num_tiles},
         {"joins", tiled->num_joins},
         {"coarse_lines", tiled->num_coarse_lines},
@@ -121,17 +137,18 @@ class DppLinesCommand final : public Command {
   }
 
  private:
-  std::optional<dpp::LinePolarity> ParsePolarity() const {
-    if (polarity_ == "either") return dpp::LinePolarity::kEither;
-    if (polarity_ == "dark") return dpp::LinePolarity::kDark;
-    if (polarity_ == "light") return dpp::LinePolarity::kLight;
-    if (polarity_ == "auto") return dpp::LinePolarity::kAuto;
+  static std::optional<dpp::LinePolarity> ParsePolarity(const std::string& polarity) {
+    if (polarity == "either") return dpp::LinePolarity::kEither;
+    if (polarity == "dark") return dpp::LinePolarity::kDark;
+    if (polarity == "light") return dpp::LinePolarity::kLight;
+    if (polarity == "auto") return dpp::LinePolarity::kAuto;
     return std::nullopt;
   }
 
   TiledLineOptions options_;
   std::string polarity_ = "either";
   double stroke_width_ = 1.5;
+  const FlagParser* flags_ = nullptr;
 };
 
 }  // namespace

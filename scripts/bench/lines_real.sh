@@ -104,12 +104,12 @@ if [ -f "$LEAF/vein_Zelkova_serrata_0.png" ]; then
   echo
   echo "| leaf | tool | tiles | seconds | peak RSS MB | polylines | vertices | precision 3 px | recall 3 px |"
   echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
-  # Defaults, then the options for light veins of many widths: one
-  # polarity (auto: light here) and coarse passes at 1/2 and 1/4 for the
-  # midrib, wider than --band 3.
-  for variant in default wide; do
+  # Defaults (for an image in tiles: one polarity, auto, light here, and
+  # coarse passes at 1/2 and 1/4 for the midrib, wider than --band 3), then
+  # one pass of either polarity, the defaults of an image in one tile.
+  for variant in default narrow; do
     flags=""
-    [ "$variant" = wide ] && flags="--polarity auto --coarse 4"
+    [ "$variant" = narrow ] && flags="--polarity either --coarse 0"
     start=$(date +%s.%N)
     /usr/bin/time -f "%M" -o "$OUT/leaf_$variant.rss" \
       $BIN dpp lines "$LEAF/vein_Zelkova_serrata_0.png" -o "$OUT/leaf_$variant.svg" --threads 2 \
