@@ -458,5 +458,101 @@ TEST(JunctionsOnChainsTable, DISABLED_ByWidth) {
   for (int width : {3, 6, 10, 14, 18, 24}) MeasureJunctions(width, false);
 }
 
+// Issue 12: dense junctions, several within three widths of each other.
+// Per width: a comb (a bar with six stems 3 widths apart, three of them
+// oblique: T-junctions), a hatch (three by three strokes 3 widths apart,
+// crossing at about 60 degrees: X junctions 3 widths from their
+// neighbours) and a star (three strokes through one point: a six-way
+// junction). A junction counts when two
+// output curves pass within 2 px (4 px above 12 px widths), as in
+// JunctionsOnChainsTest.
+struct DenseOutcome {
+  int comb = 0, hatch = 0, star = 0;
+  int comb_total = 0, hatch_total = 0, star_total = 0;
+};
+
+DenseOutcome MeasureDense(int width) {
+  DenseOutcome out;
+  const double radius = width > 12 ? 4.0 : 2.0;
+  const double gap = 3.0 * width + 2;  // ink to ink, about 3 widths between centrelines
+  std::vector<parsimony::testing::Junction> comb, hatch, star;
+  cv::Mat image(512, 512, CV_8UC1, cv::Scalar(255));
+  const auto stroke = [&](const Vec2& a, const Vec2& b) {
+    parsimony::testing::DrawCurve(Bezier({a, b}), width, cv::Scalar(0), &image);
+  };
+  // Comb: bar at y = 80, stems downward.
+  stroke({40, 80}, {470, 80});
+  for (int k = 0; k < 6; ++k) {
+    const double x = 120 + k * gap + (k < 3 ? 0 : 40);
+    // The first three straight down, the others parallel and oblique
+    // (about 35 degrees off the bar's normal).
+    stroke({x, 80}, {x + (k < 3 ? 3 : 45), 80 + 65});
+    comb.push_back({Vec2(x, 80), 'T'});
+  }
+  // Hatch: three near-horizontal and three near-vertical strokes.
+  const Vec2 o(150, 300);
+  for (int k = 0; k < 3; ++k) {
+    stroke(o + Vec2(-80, k * gap - 4), o + Vec2(80 + 3 * gap, k * gap + 4));
+    stroke(o + Vec2(k * gap + 50, -80), o + Vec2(k * gap - 50, 80 + 3 * gap));
+  }
+  for (int a = 0; a < 3; ++a) {
+    for (int b = 0; b < 3; ++b) {
+      // Intersection of the two lines, solved exactly.
+      const Vec2 p0 = o + Vec2(-80, a * gap - 4), p1 = o + Vec2(80 + 3 * gap, a * gap + 4);
+      const Vec2 q0 = o + Vec2(b * gap + 50, -80), q1 = o + Vec2(b * gap - 50, 80 + 3 * gap);
+      const Vec2 d = p1 - p0, e = q1 - q0;
+      const double t = ((q0 - p0).x() * e.y() - (q0 - p0).y() * e.x()) / (d.x() * e.y() - d.y() * e.x());
+      hatch.push_back({p0 + t * d, 'X'});
+    }
+  }
+  // Star: three strokes through (400, 300) at 0, 60 and 120 degrees.
+  const Vec2 c(420, 330);
+  for (int k = 0; k < 3; ++k) {
+    const double a = k * M_PI / 3 + 0.2;
+    const Vec2 u(std::cos(a), std::sin(a));
+    stroke(c - 60 * u, c + 60 * u);
+  }
+  star.push_back({c, 'X'});
+  SerialExecutor executor;
+  auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
+  EXPECT_TRUE(result.ok()) << result.status().ToString();
+  if (!result.ok()) return out;
+  std::vector<Bezier> curves;
+  for (const auto& r : result->curves) curves.push_back(r.curve);
+  const auto hits = [&](const std::vector<parsimony::testing::Junction>& js) {
+    int n = 0;
+    for (const auto& j : js) n += JunctionRecall({j}, curves, radius) > 0;
+    return n;
+  };
+  out.comb = hits(comb);
+  out.hatch = hits(hatch);
+  out.star = hits(star);
+  out.comb_total = static_cast<int>(comb.size());
+  out.hatch_total = static_cast<int>(hatch.size());
+  out.star_total = static_cast<int>(star.size());
+  std::printf("width %d px: %zu curves; comb T %d of %d, hatch X %d of %d, star %d of %d\n", width,
+              curves.size(), out.comb, out.comb_total, out.hatch, out.hatch_total, out.star,
+              out.star_total);
+  return out;
+}
+
+// Measured: 2 px 15 of 16, 3-6 px 16 of 16, 8 px 15 (the star lost), 12 px
+// 13 (three of the comb's T's), 16 px 16; 107 of 112 in all, 16-18 curves
+// for 16 drawn. Without FinalizeOptions.meet_at_junctions 108: at 2 px the
+// bar's arm runs past the next stem 8 px away, and one T lands off.
+TEST(SketchQualityTest, DenseJunctionsWhereTheStrokesMeet) {
+  int found = 0, total = 0;
+  for (int width : {2, 3, 4, 6, 8, 12, 16}) {
+    const DenseOutcome d = MeasureDense(width);
+    const int here = d.comb + d.hatch + d.star;
+    const int all = d.comb_total + d.hatch_total + d.star_total;
+    EXPECT_GE(here, 0.75 * all) << "width " << width;
+    found += here;
+    total += all;
+  }
+  std::printf("dense junctions: %d of %d\n", found, total);
+  EXPECT_GE(found, 0.9 * total);
+}
+
 }  // namespace
 }  // namespace parsimony::models::sketch
