@@ -10,23 +10,27 @@ namespace parsimony::io {
 
 namespace {
 
+// SSIM's window (Wang et al. 2004: Gaussian, σ 1.5, 11 × 11) and
+// stabilizing constants for 8-bit values.
+constexpr double kSsimC1 = (0.01 * 255) * (0.01 * 255);
+constexpr double kSsimC2 = (0.03 * 255) * (0.03 * 255);
+
+cv::Mat SsimBlur(const cv::Mat& m) {
+  cv::Mat out;
+  cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
+  return out;
+}
+
 double SsimOneChannel(const cv::Mat& a, const cv::Mat& b) {
-  const double c1 = (0.01 * 255) * (0.01 * 255);
-  const double c2 = (0.03 * 255) * (0.03 * 255);
   cv::Mat x, y;
   a.convertTo(x, CV_64F);
   b.convertTo(y, CV_64F);
-  auto blur = [](const cv::Mat& m) {
-    cv::Mat out;
-    cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
-    return out;
-  };
-  const cv::Mat mx = blur(x), my = blur(y);
-  const cv::Mat sxx = blur(x.mul(x)) - mx.mul(mx);
-  const cv::Mat syy = blur(y.mul(y)) - my.mul(my);
-  const cv::Mat sxy = blur(x.mul(y)) - mx.mul(my);
-  cv::Mat num = (2 * mx.mul(my) + c1).mul(2 * sxy + c2);
-  cv::Mat den = (mx.mul(mx) + my.mul(my) + c1).mul(sxx + syy + c2);
+  const cv::Mat mx = SsimBlur(x), my = SsimBlur(y);
+  const cv::Mat sxx = SsimBlur(x.mul(x)) - mx.mul(mx);
+  const cv::Mat syy = SsimBlur(y.mul(y)) - my.mul(my);
+  const cv::Mat sxy = SsimBlur(x.mul(y)) - mx.mul(my);
+  cv::Mat num = (2 * mx.mul(my) + kSsimC1).mul(2 * sxy + kSsimC2);
+  cv::Mat den = (mx.mul(mx) + my.mul(my) + kSsimC1).mul(sxx + syy + kSsimC2);
   cv::Mat map;
   cv::divide(num, den, map);
   return cv::mean(map)[0];
@@ -46,14 +50,6 @@ double Ssim(const cv::Mat& a, const cv::Mat& b) {
   return sum / ca.size();
 }
 
-namespace {
-cv::Mat SsimBlur(const cv::Mat& m) {
-  cv::Mat out;
-  cv::GaussianBlur(m, out, cv::Size(11, 11), 1.5);
-  return out;
-}
-}  // namespace
-
 // Single precision loses the variances to cancellation (E[x²] − μ², about
 // 6·10⁴ each at 8 bits) unless the values are centred first.
 constexpr double kSsimCentre = 128;
@@ -67,8 +63,7 @@ SsimReference::SsimReference(const cv::Mat& reference) {
 double SsimReference::Score(const cv::Mat& image) const {
   CHECK_EQ(image.size(), x_.size());
   CHECK_EQ(image.channels(), x_.channels());
-  const cv::Scalar c1 = cv::Scalar::all((0.01 * 255) * (0.01 * 255));
-  const cv::Scalar c2 = cv::Scalar::all((0.03 * 255) * (0.03 * 255));
+  const cv::Scalar c1 = cv::Scalar::all(kSsimC1), c2 = cv::Scalar::all(kSsimC2);
   cv::Mat y;
   image.convertTo(y, CV_32F, 1.0, -kSsimCentre);
   const cv::Mat my = SsimBlur(y);
