@@ -16,6 +16,7 @@
 #include <glog/logging.h>
 
 #include "models/sketch/fit.h"
+#include "models/sketch/skeleton.h"
 
 namespace parsimony::models::sketch {
 namespace {
@@ -585,16 +586,6 @@ void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<Final
     pixel(p, &x, &y);
     return x >= 0 && y >= 0 && x < ink.cols && y < ink.rows && ink.at<uint8_t>(y, x) != 0;
   };
-  auto level = [&](const Vec2& p) {  // bilinear between pixel centres; the border repeats
-    const double x = std::clamp(p.x() - 0.5, 0.0, gray.cols - 1.0);
-    const double y = std::clamp(p.y() - 0.5, 0.0, gray.rows - 1.0);
-    const int x0 = std::min(static_cast<int>(x), std::max(0, gray.cols - 2));
-    const int y0 = std::min(static_cast<int>(y), std::max(0, gray.rows - 2));
-    const int x1 = std::min(x0 + 1, gray.cols - 1), y1 = std::min(y0 + 1, gray.rows - 1);
-    const double fx = x - x0, fy = y - y0;
-    return (1 - fy) * ((1 - fx) * gray.at<uint8_t>(y0, x0) + fx * gray.at<uint8_t>(y0, x1)) +
-           fy * ((1 - fx) * gray.at<uint8_t>(y1, x0) + fx * gray.at<uint8_t>(y1, x1));
-  };
   // The distance to the paper from pixel centres bounds the cross-sections
   // below, which may run on into a line that passes close by.
   cv::Mat dist;
@@ -613,12 +604,12 @@ void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<Final
     if (!on_ink(p)) return -1.0;
     double s = 0;
     while (on_ink(p + (s + kStep) * d) && s < 4 * std::max(ink.cols, ink.rows)) s += kStep;
-    const double dark = level(p), paper = level(p + (s + 2) * d);
+    const double dark = GrayAt(gray, p), paper = GrayAt(gray, p + (s + 2) * d);
     const double mid = 0.5 * (dark + paper);
     if (!(paper - dark > 8)) return s + 0.5 * kStep;
-    double prev = level(p + std::max(0.0, s - 2) * d);
+    double prev = GrayAt(gray, p + std::max(0.0, s - 2) * d);
     for (double u = std::max(0.0, s - 2) + kStep; u <= s + 2; u += kStep) {
-      const double g = level(p + u * d);
+      const double g = GrayAt(gray, p + u * d);
       if (g >= mid && prev < mid) return u - kStep + kStep * (mid - prev) / (g - prev);
       prev = g;
     }

@@ -841,49 +841,31 @@ void AddOpenCurves(const cv::Mat& ink, const cv::Mat& paper, const TrappedBalls&
   }
 }
 
-// Dots: ink components that kept at most two skeleton pixels (a disc thins
-// to one or two), which the graph would drop as isolated pixels or make a
-// one-step edge of. Their shape from the ink's second moments: a segment of
-// length L and width w has variances L²/12 and w²/12 along and across, so
-// the centerline of a capsule-shaped dot is sqrt(12 var_along) -
-// sqrt(12 var_across) long.
-// Bilinear sample of `gray` (CV_8UC1) at p (pixel centres at +0.5).
-double GrayAt(const cv::Mat& gray, const Vec2& p) {
-  const double x = std::clamp(p.x() - 0.5, 0.0, gray.cols - 1.0);
-  const double y = std::clamp(p.y() - 0.5, 0.0, gray.rows - 1.0);
-  const int x0 = std::min(static_cast<int>(x), gray.cols - 2 < 0 ? 0 : gray.cols - 2);
-  const int y0 = std::min(static_cast<int>(y), gray.rows - 2 < 0 ? 0 : gray.rows - 2);
-  const int x1 = std::min(x0 + 1, gray.cols - 1), y1 = std::min(y0 + 1, gray.rows - 1);
-  const double fx = x - x0, fy = y - y0;
-  const auto g = [&](int xx, int yy) { return double(gray.at<uint8_t>(yy, xx)); };
-  return (1 - fy) * ((1 - fx) * g(x0, y0) + fx * g(x1, y0)) +
-         fy * ((1 - fx) * g(x0, y1) + fx * g(x1, y1));
-}
-
 // The ring radius of a round dot (InkDot::ring_radius), or 0. A loop a few
 // pixels across binarizes to a disc, but its grey centre is lighter than
 // its ring: there the drawing has a hole, not a blot.
 double RingRadius(const cv::Mat& gray, const InkDot& dot, const cv::Rect& box) {
   const double extent = 0.5 * std::max(box.width, box.height);
   if (dot.half_length > 0.25 * extent || extent < 2.5) return 0;
-  double darkest = 255, darkest_r = 0;
-  for (double r = 1; r <= extent; r += 0.25) {
+  // The mean grey on the circle of radius r around the dot, 24 samples.
+  const auto on_circle = [&](double r) {
     double sum = 0;
     for (int k = 0; k < 24; ++k) {
       const double a = 2 * M_PI * k / 24;
       sum += GrayAt(gray, dot.centre + r * Vec2(std::cos(a), std::sin(a)));
     }
-    if (sum / 24 < darkest) {
-      darkest = sum / 24;
+    return sum / 24;
+  };
+  double darkest = 255, darkest_r = 0;
+  for (double r = 1; r <= extent; r += 0.25) {
+    const double level = on_circle(r);
+    if (level < darkest) {
+      darkest = level;
       darkest_r = r;
     }
   }
   if (darkest_r < 1.5) return 0;
-  double paper = 0;
-  for (int k = 0; k < 24; ++k) {
-    const double a = 2 * M_PI * k / 24;
-    paper += GrayAt(gray, dot.centre + (extent + 1.5) * Vec2(std::cos(a), std::sin(a))) / 24;
-  }
+  const double paper = on_circle(extent + 1.5);
   // Lighter by a quarter of the ring's contrast with the paper around it.
   if (paper - darkest < 24 || GrayAt(gray, dot.centre) - darkest < 0.25 * (paper - darkest)) {
     return 0;
@@ -903,6 +885,12 @@ double RingRadius(const cv::Mat& gray, const InkDot& dot, const cv::Rect& box) {
   return weight > 0 ? sum / weight : 0;
 }
 
+// Dots: ink components that kept at most two skeleton pixels (a disc thins
+// to one or two), which the graph would drop as isolated pixels or make a
+// one-step edge of. Their shape from the ink's second moments: a segment of
+// length L and width w has variances L²/12 and w²/12 along and across, so
+// the centerline of a capsule-shaped dot is sqrt(12 var_along) -
+// sqrt(12 var_across) long.
 std::vector<InkDot> TakeDots(const cv::Mat& ink, const cv::Mat& gray, cv::Mat* skeleton) {
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(ink, labels, stats, centroids, 8, CV_32S);
@@ -1006,6 +994,17 @@ cv::Mat ZhangSuenThinning(const cv::Mat& mask) {
 }
 
 }  // namespace internal
+
+double GrayAt(const cv::Mat& gray, const Vec2& p) {
+  const double x = std::clamp(p.x() - 0.5, 0.0, gray.cols - 1.0);
+  const double y = std::clamp(p.y() - 0.5, 0.0, gray.rows - 1.0);
+  const int x0 = std::min(static_cast<int>(x), std::max(0, gray.cols - 2));
+  const int y0 = std::min(static_cast<int>(y), std::max(0, gray.rows - 2));
+  const int x1 = std::min(x0 + 1, gray.cols - 1), y1 = std::min(y0 + 1, gray.rows - 1);
+  const double fx = x - x0, fy = y - y0;
+  return (1 - fy) * ((1 - fx) * gray.at<uint8_t>(y0, x0) + fx * gray.at<uint8_t>(y0, x1)) +
+         fy * ((1 - fx) * gray.at<uint8_t>(y1, x0) + fx * gray.at<uint8_t>(y1, x1));
+}
 
 int InkThreshold(const cv::Mat& gray, const SkeletonOptions& options) {
   if (options.threshold >= 0) return options.threshold;

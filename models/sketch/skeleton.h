@@ -95,6 +95,10 @@ StatusOr<Skeleton> ExtractSkeleton(const cv::Mat& gray,
 // level gives 1 when it is light (no ink) and 255 when it is dark.
 int InkThreshold(const cv::Mat& gray, const SkeletonOptions& options);
 
+// The grey level of `gray` (CV_8UC1) at p, bilinear between pixel centres
+// (at +0.5); the border repeats.
+double GrayAt(const cv::Mat& gray, const Vec2& p);
+
 namespace internal {
 
 // Zhang-Suen thinning of `mask` (CV_8UC1, non-zero = foreground), 255 on the
