@@ -29,7 +29,6 @@ namespace parsimony::scheduler {
 namespace {
 
 namespace dpp = models::dpp;
-using Steps = DppSteps;
 
 // What a user of a codec asks first: how close the decoded file (its
 // quantized points, as `dpp decompress` renders them) is to the input.
@@ -184,7 +183,7 @@ class DppCompressCommand final : public Command {
       const int n = static_cast<int>(start->points.size()) - 4;
       // The steps the result will likely take: an annealed set of this
       // size leaves about kAnnealedErrorPerGreedy of the greedy one's error.
-      const Steps steps = StepsFor(image->pixels, *start, o.model, sized, colour_step_,
+      const DppSteps steps = StepsFor(image->pixels, *start, o.model, sized, colour_step_,
                                    kAnnealedErrorPerGreedy);
       const int64_t size = static_cast<int64_t>(
           io::EncodePointImage(ToPointImage(*start, gray, steps)).size());
@@ -203,7 +202,7 @@ class DppCompressCommand final : public Command {
       return dpp::CompressImageFrom(image->pixels, *start, o, executor, callback, &summary);
     }();
     if (!points.ok()) return points.status();
-    Steps steps = StepsFor(image->pixels, *points, o.model, sized, colour_step_);
+    DppSteps steps = StepsFor(image->pixels, *points, o.model, sized, colour_step_);
     RunSummary second_summary;
     if (choose_step) {
       // The second half of the proposals anneals the set grown for the step
@@ -275,7 +274,7 @@ class DppCompressCommand final : public Command {
     t.total_points = o.model.max_points;
     io::PointImage out;
     std::string bytes;
-    Steps steps;
+    DppSteps steps;
     // The size as a function of the count asked for is close to linear but
     // not proportional (closer points code in fewer bytes, and tiles drop
     // what lies outside their cores), so the next count is the secant
@@ -296,7 +295,7 @@ class DppCompressCommand final : public Command {
           // The step chosen as for a whole image (ChooseColourStep), then
           // the tiles rerun at the count it affords, so that every point is
           // annealed; that run replaces this one.
-          StatusOr<std::pair<Steps, int>> chosen = ChooseColourStepTiled(
+          StatusOr<std::pair<DppSteps, int>> chosen = ChooseColourStepTiled(
               image, gray, budget, fixed, o.model, *points, steps, tiles_, executor);
           if (!chosen.ok()) return chosen.status();
           steps = chosen->first;
@@ -375,7 +374,6 @@ class DppCompressCommand final : public Command {
     if (budget > 0) result["budget_bytes"] = budget;
     return result;
   }
-
 
   // A byte budget chooses its colour step unless --colour-step sets it.
   bool ChoosesColourStep(int64_t budget) const { return budget > 0 && colour_step_ == 0; }

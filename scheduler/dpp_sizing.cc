@@ -13,7 +13,6 @@ namespace parsimony::scheduler {
 namespace {
 
 namespace dpp = models::dpp;
-using Steps = DppSteps;
 
 uint8_t ToByte(double v) {
   return static_cast<uint8_t>(std::clamp(std::lround(255 * v), 0L, 255L));
@@ -29,12 +28,12 @@ constexpr int kColourSteps[] = {1, 2, 4, 6, 8, 12, 16, 20, 24, 32, 40};
 // by count.
 std::vector<std::pair<int, int>> StepCandidates(const dpp::CompressedImage& points,
                                                 bool gray, int64_t budget,
-                                                int64_t fixed, const Steps& least) {
+                                                int64_t fixed, const DppSteps& least) {
   const int n = static_cast<int>(points.points.size()) - 4;
   std::vector<std::pair<int, int>> candidates;
   for (const int step : kColourSteps) {
     if (step < least.colour) continue;
-    Steps s = least;
+    DppSteps s = least;
     s.colour = step;
     const int64_t size =
         static_cast<int64_t>(io::EncodePointImage(ToPointImage(points, gray, s)).size());
@@ -48,7 +47,7 @@ std::vector<std::pair<int, int>> StepCandidates(const dpp::CompressedImage& poin
 
 }  // namespace
 
-io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, const Steps& steps) {
+io::PointImage ToPointImage(const dpp::CompressedImage& points, bool gray, const DppSteps& steps) {
   io::PointImage out;
   out.width = points.width;
   out.height = points.height;
@@ -80,7 +79,7 @@ cv::Mat EightBit(const cv::Mat& image) {
   return out;
 }
 
-cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const Steps& steps,
+cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const DppSteps& steps,
                   int channels) {
   bool file_gray = gray;
   return dpp::RenderPoints(FromPointImage(ToPointImage(points, gray, steps), &file_gray),
@@ -93,10 +92,10 @@ double AutoPositionStep(const cv::Mat& image, int max_points) {
   return spacing >= 6 ? 0.5 : 0.25;
 }
 
-Steps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
+DppSteps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
                const dpp::CompressionOptions& model, bool sized, int colour_step,
                double error_scale) {
-  Steps steps;
+  DppSteps steps;
   steps.positions_per_px = static_cast<int>(std::lround(1 / model.position_step_px));
   if (colour_step > 0) {
     steps.colour = colour_step;
@@ -111,11 +110,12 @@ Steps StepsFor(const cv::Mat& image, const dpp::CompressedImage& points,
   }
   return steps;
 }
+
 StatusOr<ColourStepChoice> ChooseColourStep(const cv::Mat& image, bool gray, int64_t budget,
                                             int64_t fixed,
                                             const dpp::CompressionOptions& model,
                                             const dpp::CompressedImage& points,
-                                            const Steps& least) {
+                                            const DppSteps& least) {
   const std::vector<std::pair<int, int>> candidates =
       StepCandidates(points, gray, budget, fixed, least);
   std::vector<int> targets;
@@ -124,33 +124,29 @@ StatusOr<ColourStepChoice> ChooseColourStep(const cv::Mat& image, bool gray, int
   ColourStepChoice best;
   double best_ssim = -2;
   size_t i = 0;
-  bool worse = false;
   PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
       image, points, targets, model, [&](dpp::CompressedImage set) {
-        Steps s = least;
+        DppSteps s = least;
         s.colour = candidates[i++].second;
         const double ssim = ssim_of.Score(DecodedAs(set, gray, s, image.channels()));
-        if (ssim > best_ssim) {
-          best_ssim = ssim;
-          best.steps = s;
-          best.points = std::move(set);
-        } else {
-          worse = true;
-        }
         // SSIM against the step rises to one peak and falls: the first
         // candidate below the best ends the search, before the larger
         // sets, which cost most (waiting for two below cost 0.5 s more
         // on a 4 KB clipart, for the same file).
-        return !worse;
+        if (ssim <= best_ssim) return false;
+        best_ssim = ssim;
+        best.steps = s;
+        best.points = std::move(set);
+        return true;
       }));
   return best;
 }
 
-StatusOr<std::pair<Steps, int>> ChooseColourStepTiled(const cv::Mat& image, bool gray,
+StatusOr<std::pair<DppSteps, int>> ChooseColourStepTiled(const cv::Mat& image, bool gray,
                                                       int64_t budget, int64_t fixed,
                                                       const dpp::CompressionOptions& model,
                                                       const dpp::CompressedImage& points,
-                                                      const Steps& least,
+                                                      const DppSteps& least,
                                                       const TileOptions& tiles,
                                                       ParallelExecutor& executor) {
   const std::vector<std::pair<int, int>> candidates =
@@ -163,7 +159,7 @@ StatusOr<std::pair<Steps, int>> ChooseColourStepTiled(const cv::Mat& image, bool
         auto reference = std::make_shared<io::SsimReference>(EightBit(tile));
         return [&, reference, channels = tile.channels()](const dpp::CompressedImage& set,
                                                           size_t i) {
-          Steps s = least;
+          DppSteps s = least;
           s.colour = candidates[i].second;
           return reference->Score(DecodedAs(set, gray, s, channels));
         };
@@ -171,9 +167,9 @@ StatusOr<std::pair<Steps, int>> ChooseColourStepTiled(const cv::Mat& image, bool
   if (!scores.ok()) return scores.status();
   const size_t best = static_cast<size_t>(
       std::max_element(scores->begin(), scores->end()) - scores->begin());
-  Steps s = least;
+  DppSteps s = least;
   s.colour = candidates[best].second;
-  return std::pair<Steps, int>{s, candidates[best].first};
+  return std::pair<DppSteps, int>{s, candidates[best].first};
 }
 
 int64_t DefaultProposals(int points) {
@@ -199,7 +195,7 @@ io::PointImage CornersOnly(const cv::Mat& image) {
 }
 
 Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixed,
-                   const dpp::CompressionOptions& model, const Steps& steps,
+                   const dpp::CompressionOptions& model, const DppSteps& steps,
                    dpp::CompressedImage* points, io::PointImage* out, std::string* bytes,
                    int* resizes) {
   const int64_t goal = static_cast<int64_t>(std::ceil(0.97 * budget));
