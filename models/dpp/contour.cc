@@ -146,6 +146,20 @@ bool IsBackgroundStroke(const cv::Vec3b& s, int t) {
   return s[2] >= 255 - t && s[1] <= t && s[0] <= t;
 }
 
+// 255 at the pixels of `scribbles` that `is_stroke` (one of the above)
+// takes for a stroke, 0 elsewhere.
+cv::Mat StrokeMask(const cv::Mat& scribbles, int t, bool (*is_stroke)(const cv::Vec3b&, int)) {
+  cv::Mat mask(scribbles.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < scribbles.rows; ++y) {
+    const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
+    uint8_t* m = mask.ptr<uint8_t>(y);
+    for (int x = 0; x < scribbles.cols; ++x) {
+      if (is_stroke(s[x], t)) m[x] = 255;
+    }
+  }
+  return mask;
+}
+
 // Per pixel of `samples` (one row per pixel, `dim` float columns), the log
 // density of a Gaussian mixture fitted to `colors` (interleaved, `dim` per
 // pixel). EM's k-means start draws from OpenCV's thread-local generator: it
@@ -228,23 +242,15 @@ std::vector<double> MixtureLogLikelihood(const std::vector<float>& colors, int d
 // blue strokes touch. Others keep a fraction of their H.
 void KeepReachedFromObjectStrokes(const cv::Mat& scribbles, const ScribbleOptions& options,
                                   cv::Mat& h) {
-  cv::Mat object = h > 0.5f;
-  cv::Mat labels;
-  const int n = cv::connectedComponents(object, labels, 8, CV_32S);
-  std::vector<char> reached(static_cast<size_t>(n), 0);
-  const int t = options.tolerance;
-  for (int y = 0; y < scribbles.rows; ++y) {
-    const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
-    const int* l = labels.ptr<int>(y);
-    for (int x = 0; x < scribbles.cols; ++x) {
-      if (IsObjectStroke(s[x], t)) reached[l[x]] = 1;
-    }
-  }
+  const cv::Mat object = h > 0.5f;
+  const cv::Mat reached =
+      PartsReached(object, StrokeMask(scribbles, options.tolerance, IsObjectStroke));
   for (int y = 0; y < h.rows; ++y) {
-    const int* l = labels.ptr<int>(y);
+    const uint8_t* o = object.ptr<uint8_t>(y);
+    const uint8_t* r = reached.ptr<uint8_t>(y);
     float* p = h.ptr<float>(y);
     for (int x = 0; x < h.cols; ++x) {
-      if (l[x] > 0 && !reached[l[x]]) p[x] *= static_cast<float>(options.unreached_factor);
+      if (o[x] && !r[x]) p[x] *= static_cast<float>(options.unreached_factor);
     }
   }
 }
@@ -572,15 +578,8 @@ StatusOr<ContourResult> ExtractContour(const cv::Mat& image, const cv::Mat& scri
   out.mask = RasterizeObject(process, image.cols, image.rows);
   if (options.model.refine.band_px > 0) {
     const int t = options.model.scribbles.tolerance;
-    cv::Mat object(image.size(), CV_8UC1, cv::Scalar(0)), background = object.clone();
-    for (int y = 0; y < image.rows; ++y) {
-      const cv::Vec3b* s = scribbles.ptr<cv::Vec3b>(y);
-      for (int x = 0; x < image.cols; ++x) {
-        if (IsObjectStroke(s[x], t)) object.at<uint8_t>(y, x) = 255;
-        if (IsBackgroundStroke(s[x], t)) background.at<uint8_t>(y, x) = 255;
-      }
-    }
-    out.mask = RefineObjectMask(image, out.mask, object, background,
+    out.mask = RefineObjectMask(image, out.mask, StrokeMask(scribbles, t, IsObjectStroke),
+                                StrokeMask(scribbles, t, IsBackgroundStroke),
                                 options.model.scribbles.anywhere, options.model.refine);
     // α trades fidelity for simplicity in the traced polygon too: the
     // tolerance grows as √(α / 0.05), 1 px at the default α.

@@ -77,22 +77,26 @@ cv::Mat RefineObjectMask(const cv::Mat& image, const cv::Mat& mask, const cv::Ma
               cv::GC_INIT_WITH_MASK);
   cv::Mat out = (labels == cv::GC_FGD) | (labels == cv::GC_PR_FGD);
   FillSmallHoles(&out);
-  if (anywhere) return out;
+  return anywhere ? out : PartsReached(out, object);
+}
+
+cv::Mat PartsReached(const cv::Mat& mask, const cv::Mat& marks) {
   cv::Mat parts;
-  const int n = cv::connectedComponents(out, parts, 8, CV_32S);
+  const int n = cv::connectedComponents(mask != 0, parts, 8, CV_32S);
   std::vector<uint8_t> reached(n, 0);
-  for (int y = 0; y < out.rows; ++y) {
+  for (int y = 0; y < mask.rows; ++y) {
     const int* p = parts.ptr<int>(y);
-    const uint8_t* o = object.ptr<uint8_t>(y);
-    for (int x = 0; x < out.cols; ++x) {
-      if (o[x] && p[x] > 0) reached[p[x]] = 1;
+    const uint8_t* m = marks.ptr<uint8_t>(y);
+    for (int x = 0; x < mask.cols; ++x) {
+      if (m[x] && p[x] > 0) reached[p[x]] = 1;
     }
   }
-  for (int y = 0; y < out.rows; ++y) {
+  cv::Mat out(mask.size(), CV_8UC1, cv::Scalar(0));
+  for (int y = 0; y < mask.rows; ++y) {
     const int* p = parts.ptr<int>(y);
     uint8_t* o = out.ptr<uint8_t>(y);
-    for (int x = 0; x < out.cols; ++x) {
-      if (!reached[p[x]]) o[x] = 0;
+    for (int x = 0; x < mask.cols; ++x) {
+      if (reached[p[x]]) o[x] = 255;
     }
   }
   return out;

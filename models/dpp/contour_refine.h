@@ -38,6 +38,11 @@ struct RefineOptions {
 cv::Mat RefineObjectMask(const cv::Mat& image, const cv::Mat& mask, const cv::Mat& object,
                          const cv::Mat& background, bool anywhere, const RefineOptions& options);
 
+// The 8-connected parts of `mask` (CV_8UC1, non-zero in) that hold a
+// non-zero pixel of `marks` (CV_8UC1, same size), 255 there and 0
+// elsewhere: what the blue strokes reach.
+cv::Mat PartsReached(const cv::Mat& mask, const cv::Mat& marks);
+
 // The boundary of `mask` (CV_8UC1, non-zero object) as closed rings in the
 // orientation of ContourResult::rings (outer rings positive signed area in
 // x-right/y-up terms, holes negative), simplified to `tolerance_px`. Traced
