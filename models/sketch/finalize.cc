@@ -26,6 +26,7 @@ struct Work {
   std::vector<double> w;
   std::vector<double> t;
   std::vector<double> thickness;  // of the stroke at each of pts
+  double ink_width = 0;           // the stroke's, from the ink (InkWidths)
   int degree = 3;
   int start_node = -1, end_node = -1;
   bool frozen = false;
@@ -317,12 +318,213 @@ void PinJunctionEnds(const std::map<int, Vec2>& points, const std::set<int>& pas
   }
 }
 
+// The stroke a curve draws: its centreline and the median of its pixels'
+// widths.
+double StrokeWidth(const Work& w) {
+  if (w.ink_width > 0) return w.ink_width;
+  if (w.thickness.empty()) return 1;
+  std::vector<double> t = w.thickness;
+  std::nth_element(t.begin(), t.begin() + t.size() / 2, t.end());
+  return std::max(1.0, t[t.size() / 2]);
+}
+
+// Junctions of strokes up to this width (px, read off the ink) keep the
+// point their arms give (JunctionPoints); wider ones are moved to the ink.
+// A thin stroke's binarized ink places it only to a pixel, and overdrawn
+// sketchy strokes are ragged at that scale: on 2 px sketchy drawings
+// junctions within 2 px fell from 0.91 to 0.82 without this bound, while
+// the arms' lines are exact there. Wider strokes are where the arms curve
+// and the skeleton's junction slides (docs/sketch.md).
+constexpr double kMinInkJunctionWidthPx = 6;
+
+// Each curve's stroke width read off the ink: twice the distance from its
+// weighted pixels to the paper, less the pixel the distance counts, median
+// over the curve. The skeleton's thickness is not that width where thin
+// lines were thinned as open curves (it can read 15-27 px on a 2 px line).
+void InkWidths(const cv::Mat& ink, std::vector<Work>* works) {
+  cv::Mat dist;
+  cv::distanceTransform(ink, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  for (Work& w : *works) {
+    std::vector<double> widths;
+    for (size_t i = 0; i < w.pts.size(); ++i) {
+      if (w.w[i] == 0) continue;
+      const int x = static_cast<int>(std::floor(w.pts[i].x()));
+      const int y = static_cast<int>(std::floor(w.pts[i].y()));
+      if (x < 0 || y < 0 || x >= dist.cols || y >= dist.rows) continue;
+      widths.push_back(2.0 * dist.at<float>(y, x) - 1.0);
+    }
+    if (widths.empty()) continue;
+    std::nth_element(widths.begin(), widths.begin() + widths.size() / 2, widths.end());
+    w.ink_width = std::max(1.0, widths[widths.size() / 2]);
+  }
+}
+
+// How far the strokes drawn by curves miss the ink in a disc around a
+// junction: the sum over its pixels of |drawn coverage - ink|, coverage
+// falling from 1 to 0 over the pixel at the stroke's edge, so that it
+// varies smoothly as a curve moves. The curves that do not move are drawn
+// once; Mismatch adds the moving ones.
+class InkWindow {
+ public:
+  InkWindow(const cv::Mat& ink, const Vec2& centre, double radius)
+      : centre_(centre), radius_(radius) {
+    x0_ = std::max(0, static_cast<int>(std::floor(centre.x() - radius)));
+    y0_ = std::max(0, static_cast<int>(std::floor(centre.y() - radius)));
+    x1_ = std::min(ink.cols, static_cast<int>(std::ceil(centre.x() + radius)) + 1);
+    y1_ = std::min(ink.rows, static_cast<int>(std::ceil(centre.y() + radius)) + 1);
+    for (int y = y0_; y < y1_; ++y) {
+      for (int x = x0_; x < x1_; ++x) {
+        const Vec2 p(x + 0.5, y + 0.5);
+        if ((p - centre).squaredNorm() > radius * radius) continue;
+        pixels_.push_back(p);
+        ink_.push_back(ink.at<uint8_t>(y, x) ? 1.0 : 0.0);
+      }
+    }
+    fixed_.assign(pixels_.size(), 0.0);
+  }
+  void AddFixed(const Bezier& c, double width) {
+    fixed_curves_.push_back({c, width});
+    Draw(c, scale_ * width, &fixed_);
+  }
+  // The skeleton's widths are estimates, and a drawn stroke wider or
+  // narrower than its ink pulls the search toward more or less overlap
+  // with its neighbours: all widths are scaled by the factor that makes
+  // the strokes of `moving` and the fixed ones match the ink best as they
+  // stand.
+  void FitWidths(const std::vector<std::pair<Bezier, double>>& moving) {
+    double best = 1e300, best_scale = 1;
+    for (double scale = 0.6; scale < 1.45; scale += 0.1) {
+      SetScale(scale);
+      const double m = Mismatch(moving);
+      if (m < best) best = m, best_scale = scale;
+    }
+    SetScale(best_scale);
+  }
+  double Mismatch(const std::vector<std::pair<Bezier, double>>& moving) const {
+    std::vector<double> cover = fixed_;
+    for (const auto& [c, width] : moving) Draw(c, scale_ * width, &cover);
+    double sum = 0;
+    for (size_t i = 0; i < cover.size(); ++i) sum += std::abs(cover[i] - ink_[i]);
+    return sum;
+  }
+
+ private:
+  void SetScale(double scale) {
+    scale_ = scale;
+    fixed_.assign(pixels_.size(), 0.0);
+    for (const auto& [c, width] : fixed_curves_) Draw(c, scale_ * width, &fixed_);
+  }
+  void Draw(const Bezier& c, double width, std::vector<double>* cover) const {
+    const int n = std::max(8, static_cast<int>(c.Length() / 1.5));
+    const std::vector<Vec2> all = c.Sample(n);
+    const double h = 0.5 * width;
+    // The polyline's pieces that can reach the disc.
+    std::vector<std::pair<Vec2, Vec2>> near;
+    for (size_t k = 1; k < all.size(); ++k) {
+      const double reach = radius_ + h + 1 + (all[k] - all[k - 1]).norm();
+      if ((all[k] - centre_).squaredNorm() < reach * reach) near.push_back({all[k - 1], all[k]});
+    }
+    if (near.empty()) return;
+    for (size_t i = 0; i < pixels_.size(); ++i) {
+      double best = 1e300;
+      for (const auto& [a, b] : near) {
+        const Vec2 d = b - a;
+        const double len2 = d.squaredNorm();
+        const double u = len2 > 0 ? std::clamp((pixels_[i] - a).dot(d) / len2, 0.0, 1.0) : 0;
+        best = std::min(best, (pixels_[i] - a - u * d).squaredNorm());
+      }
+      const double v = std::clamp(h - std::sqrt(best) + 0.5, 0.0, 1.0);
+      (*cover)[i] = std::max((*cover)[i], v);
+    }
+  }
+  Vec2 centre_;
+  double radius_;
+  double scale_ = 1;
+  std::vector<std::pair<Bezier, double>> fixed_curves_;
+  int x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0;
+  std::vector<Vec2> pixels_;
+  std::vector<double> ink_, fixed_;
+};
+
+// Junctions where curves end and none passes through: the point their
+// ends share is the one where the strokes drawn from it best match the ink
+// (InkWindow), found by a compass search from where the joint fit put it.
+// The skeleton's branches and the joint fit's extrapolations both drift
+// off the junction on wide strokes; the ink does not.
+void EndJunctionsToInk(const TopoGraph& graph, const cv::Mat& ink, const std::set<int>& passed,
+                       std::vector<Work>* works) {
+  std::map<int, std::vector<int>> ends;  // node -> curves ending there
+  for (size_t h = 0; h < works->size(); ++h) {
+    const Work& w = (*works)[h];
+    ends[w.start_node].push_back(static_cast<int>(h));
+    if (w.end_node != w.start_node) ends[w.end_node].push_back(static_cast<int>(h));
+  }
+  for (const auto& [v, list] : ends) {
+    if (v < 0 || passed.count(v) || list.size() < 3) continue;
+    bool frozen = false;
+    double width = 1;
+    for (int h : list) {
+      frozen = frozen || (*works)[h].frozen;
+      width = std::max(width, StrokeWidth((*works)[h]));
+    }
+    if (frozen || width <= kMinInkJunctionWidthPx) continue;
+    const Work& first = (*works)[list.front()];
+    const Vec2 shared = first.start_node == v ? first.curve.front() : first.curve.back();
+    const Vec2 node = graph.nodes[v].position;
+    InkWindow window(ink, node, 1.5 * width + 3);
+    const std::set<int> moving(list.begin(), list.end());
+    for (size_t h = 0; h < works->size(); ++h) {
+      if (!moving.count(static_cast<int>(h))) {
+        window.AddFixed((*works)[h].curve, StrokeWidth((*works)[h]));
+      }
+    }
+    auto drawn_at = [&](const Vec2& p, bool commit) {
+      std::vector<std::pair<Bezier, double>> drawn;
+      for (int h : list) {
+        Work& w = (*works)[h];
+        const Vec2 fs = w.start_node == v ? p : w.curve.front();
+        const Vec2 fe = w.end_node == v ? p : w.curve.back();
+        Bezier c = FitPoints(w.pts, w.w, w.t, w.degree, &fs, &fe, nullptr);
+        if (commit) w.curve = c;
+        drawn.push_back({std::move(c), StrokeWidth(w)});
+      }
+      return drawn;
+    };
+    auto fit = [&](const Vec2& p, bool commit) { return window.Mismatch(drawn_at(p, commit)); };
+    window.FitWidths(drawn_at(shared, false));
+    // The joint fit's point can lie far off when the data near it is
+    // trimmed; the skeleton's node is a second start.
+    Vec2 best_p = node;
+    double best = fit(node, false);
+    if ((shared - node).norm() <= width) {
+      const double m = fit(shared, false);
+      if (m < best) best = m, best_p = shared;
+    }
+    for (double step = std::max(1.0, 0.5 * width); step >= 0.25; step *= 0.5) {
+      for (bool moved = true; moved;) {
+        moved = false;
+        for (const Vec2& d : {Vec2(step, 0), Vec2(-step, 0), Vec2(0, step), Vec2(0, -step)}) {
+          const Vec2 p = best_p + d;
+          if ((p - node).norm() > width) continue;
+          const double m = fit(p, false);
+          if (m < best - 1e-9) {
+            best = m;
+            best_p = p;
+            moved = true;
+          }
+        }
+      }
+    }
+    fit(best_p, true);
+  }
+}
+
 // Constraint 2 of 4.2.3: ends at a node that another curve passes through
 // are placed on that curve: at its point nearest where the strokes meet
 // (JunctionPoints) when that is known, else at the t minimizing their
 // fitting error.
 void AttachTJunctions(const TopoGraph& graph, const std::map<int, Vec2>& meet,
-                      std::vector<Work>* works) {
+                      const cv::Mat& ink, std::vector<Work>* works) {
   std::map<int, std::vector<std::pair<int, int>>> ends;  // node -> (curve, 0/1)
   std::map<int, std::vector<int>> passing;               // node -> curves
   for (size_t h = 0; h < works->size(); ++h) {
@@ -362,6 +564,56 @@ void AttachTJunctions(const TopoGraph& graph, const std::map<int, Vec2>& meet,
       }
       return total;
     };
+    const int host_index = it->second.front();
+    double width = StrokeWidth((*works)[host_index]);
+    for (const auto& e : movable) width = std::max(width, StrokeWidth((*works)[e.first]));
+    if (!ink.empty() && width > kMinInkJunctionWidthPx) {
+      const double speed = std::max(1e-6, host.Derivative(t0).norm());
+      const double span = std::max(3.0, 0.75 * width) / speed;
+      InkWindow window(ink, host.Eval(t0), 1.5 * width + 3);
+      std::set<int> moving;
+      for (const auto& e : movable) moving.insert(e.first);
+      for (size_t h = 0; h < works->size(); ++h) {
+        if (!moving.count(static_cast<int>(h))) {
+          window.AddFixed((*works)[h].curve, StrokeWidth((*works)[h]));
+        }
+      }
+      auto drawn_at = [&](double t) {
+        const Vec2 p = host.Eval(std::clamp(t, 0.0, 1.0));
+        std::vector<std::pair<Bezier, double>> drawn;
+        for (const auto& [h, which] : movable) {
+          const Work& w = (*works)[h];
+          const Vec2 other = which == 0 ? w.curve.back() : w.curve.front();
+          const Vec2* fs = which == 0 ? &p : &other;
+          const Vec2* fe = which == 0 ? &other : &p;
+          drawn.push_back({FitPoints(w.pts, w.w, w.t, w.degree, fs, fe, nullptr), StrokeWidth(w)});
+        }
+        return drawn;
+      };
+      auto mismatch = [&](double t) { return window.Mismatch(drawn_at(t)); };
+      window.FitWidths(drawn_at(t0));
+      constexpr int kGrid = 12;
+      double best_t = t0, best = mismatch(t0);
+      for (int k = 0; k <= kGrid; ++k) {
+        const double t = t0 - span + 2 * span * k / kGrid;
+        const double v = mismatch(t);
+        if (v < best) best = v, best_t = t;
+      }
+      double lo = best_t - 2 * span / kGrid, hi = best_t + 2 * span / kGrid;
+      const double phi = 0.5 * (std::sqrt(5.0) - 1);
+      double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
+      double fa = mismatch(a), fb = mismatch(b);
+      for (int iter = 0; iter < 12; ++iter) {
+        if (fa < fb) {
+          hi = b; b = a; fb = fa; a = hi - phi * (hi - lo); fa = mismatch(a);
+        } else {
+          lo = a; a = b; fa = fb; b = lo + phi * (hi - lo); fb = mismatch(b);
+        }
+      }
+      const double t = std::min(fa, fb) < best ? (fa < fb ? a : b) : best_t;
+      cost(std::clamp(t, 0.0, 1.0), true);
+      continue;
+    }
     if (m != meet.end()) {
       cost(t0, true);
       continue;
@@ -519,7 +771,7 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
                                        const std::vector<bool>& frozen_edge,
                                        const std::vector<Bezier>& initial_curves,
                                        double max_thickness_px,
-                                       const FinalizeOptions& options) {
+                                       const FinalizeOptions& options, const cv::Mat& ink) {
   std::vector<Work> works(hyperedges.size());
   for (size_t h = 0; h < hyperedges.size(); ++h) {
     Work& w = works[h];
@@ -557,7 +809,15 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
     for (const Work& w : works) passed.insert(w.joints.begin(), w.joints.end());
     PinJunctionEnds(meet, passed, &works);
   }
-  if (options.attach_t_junctions) AttachTJunctions(graph, meet, &works);
+  const cv::Mat no_ink;
+  const cv::Mat& junction_ink = options.junctions_to_ink ? ink : no_ink;
+  if (!junction_ink.empty()) InkWidths(junction_ink, &works);
+  if (!junction_ink.empty() && options.connect_ends) {
+    std::set<int> passed;
+    for (const Work& w : works) passed.insert(w.joints.begin(), w.joints.end());
+    EndJunctionsToInk(graph, junction_ink, passed, &works);
+  }
+  if (options.attach_t_junctions) AttachTJunctions(graph, meet, junction_ink, &works);
   if (options.tangent_continuity) AlignTangents(&works, options.tangent_angle_deg);
 
   std::vector<FinalCurve> out;

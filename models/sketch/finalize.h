@@ -30,6 +30,11 @@ struct FinalizeOptions {
   // outside the skeleton's junction blob), not where the skeleton's
   // branches do; needs connect_ends.
   bool meet_at_junctions = true;
+  // Then junction points moved to where the strokes drawn from them best
+  // match the ink around them (the `ink` given to FinalizeCurves): T ends
+  // along their host, ends meeting with no curve through anywhere within a
+  // stroke width of the skeleton's node.
+  bool junctions_to_ink = true;
   // Align the tangents of successive curves closer than this to collinear.
   bool tangent_continuity = false;
   double tangent_angle_deg = 30;
@@ -56,7 +61,8 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
                                        const std::vector<bool>& frozen_edge,
                                        const std::vector<Bezier>& initial_curves,
                                        double max_thickness_px,
-                                       const FinalizeOptions& options);
+                                       const FinalizeOptions& options,
+                                       const cv::Mat& ink = cv::Mat());
 
 // Moves each free end along the curve's tangent to where the line's ink
 // ends, less the line's half-width there. A skeleton stops about half a

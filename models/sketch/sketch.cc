@@ -296,7 +296,8 @@ StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& sk
   // Stage 5: finalization.
   t0 = std::chrono::steady_clock::now();
   result.curves = FinalizeCurves(graph, run.best_state, problem->frozen_edge,
-                                 result.initial_segments, max_thickness, options.finalize);
+                                 result.initial_segments, max_thickness, options.finalize,
+                                 skeleton.ink);
   if (options.finalize.ends_to_ink) FitFreeEndsToInk(gray, skeleton.ink, &result.curves);
   AddDots(skeleton.dots, options.energy, &result.curves, &result);
   result.finalize_seconds = Seconds(t0);

@@ -1,6 +1,6 @@
 // Writes one generated line drawing (and optionally its true curves as SVG),
 // for benchmarks and by-hand checks:
-//   parsimony_make_drawing OUT.png [--size N] [--curves N] [--thickness PX]
+//   parsimony_make_drawing OUT.png [--size N] [--height N] [--curves N] [--thickness PX]
 //                          [--thickness-end PX] [--pressure P]
 //                          [--strokes N] [--seed S] [--truth TRUTH.svg]
 #include <cstdio>
@@ -15,7 +15,7 @@
 int main(int argc, char** argv) {
   if (argc < 2) {
     std::fprintf(stderr,
-                 "usage: %s OUT.png [--size N] [--curves N] [--thickness PX] [--thickness-end PX] "
+                 "usage: %s OUT.png [--size N] [--height N] [--curves N] [--thickness PX] [--thickness-end PX] "
                  "[--pressure P] [--strokes N] [--length PX] "
                  "[--seed S] [--truth TRUTH.svg] [--pbm OUT.pbm]\n",
                  argv[0]);
@@ -28,6 +28,8 @@ int main(int argc, char** argv) {
     const char* v = argv[i + 1];
     if (flag == "--size") {
       o.width = o.height = std::atoi(v);
+    } else if (flag == "--height") {
+      o.height = std::atoi(v);
     } else if (flag == "--curves") {
       o.num_curves = std::atoi(v);
     } else if (flag == "--thickness") {

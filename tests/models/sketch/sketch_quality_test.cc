@@ -401,18 +401,22 @@ TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
 }
 
 // Issue 12: junctions where the strokes meet, on chains of two pieces (T,
-// Y and X junctions, oblique ones included), five seeds a width. A true
-// junction counts when two output curves pass within the radius. Before
-// junction ends were pinned where the strokes' arms meet (FinalizeOptions.
-// meet_at_junctions): 3 px 0.67 / 0.83 within 2 / 4 px, 6 px 0.55 / 0.68.
-// The issue asks 0.9 within 2 px; these bounds hold what is reached.
+// Y and X junctions, oblique ones included), thirteen seeds a width: 61-65
+// and 71-78 (the second set was held out while the bounds of
+// JunctionPoints were chosen). A true junction counts when two output
+// curves pass within the radius: 2 px, 4 px above 12 px widths (the
+// issue's). Measured on both sets before junctions were moved to the ink
+// (FinalizeOptions.junctions_to_ink), within that radius: 3 px 0.87, 6 px
+// 0.80, 10 px 0.54, 14 px 0.61, 18 px 0.56, 24 px 0.41; after: 0.87, 0.85,
+// 0.73, 0.85, 0.83, 0.55.
 struct JunctionHits {
   int total = 0, within2 = 0, within4 = 0;
+  double Recall(int width) const { return double(width > 12 ? within4 : within2) / total; }
 };
 
 JunctionHits MeasureJunctions(int width, bool verbose) {
   JunctionHits hits;
-  for (uint64_t seed : {61, 62, 63, 64, 65}) {
+  for (uint64_t seed : {61, 62, 63, 64, 65, 71, 72, 73, 74, 75, 76, 77, 78}) {
     DrawingOptions o = Base(seed);
     o.num_curves = 12;
     o.thickness = width;
@@ -427,9 +431,10 @@ JunctionHits MeasureJunctions(int width, bool verbose) {
     for (const auto& j : d.junctions) {
       ++hits.total;
       const bool in2 = JunctionRecall({j}, curves, 2.0) > 0;
+      const bool in4 = JunctionRecall({j}, curves, 4.0) > 0;
       hits.within2 += in2;
-      hits.within4 += JunctionRecall({j}, curves, 4.0) > 0;
-      if (!in2 && verbose) {
+      hits.within4 += in4;
+      if (!(width > 12 ? in4 : in2) && verbose) {
         std::printf("  width %d seed %d: %c at (%.1f, %.1f) missed\n", width, int(seed), j.type,
                     j.position.x(), j.position.y());
       }
@@ -443,19 +448,22 @@ JunctionHits MeasureJunctions(int width, bool verbose) {
 class JunctionsOnChainsTest : public ::testing::TestWithParam<int> {};
 
 TEST_P(JunctionsOnChainsTest, WhereTheStrokesMeet) {
-  const JunctionHits hits = MeasureJunctions(GetParam(), true);
-  ASSERT_GT(hits.total, 15);
-  // Measured: 3 px 0.83 / 0.96, 6 px 0.73 / 0.91.
-  EXPECT_GE(hits.within2, (GetParam() <= 3 ? 0.8 : 0.7) * hits.total);
-  EXPECT_GE(hits.within4, 0.9 * hits.total);
+  const int width = GetParam();
+  const JunctionHits hits = MeasureJunctions(width, true);
+  ASSERT_GT(hits.total, 25);
+  // The issue asks 0.9; these bounds hold what is reached (above).
+  EXPECT_GE(hits.Recall(width), width == 10 ? 0.68 : 0.78);
+  if (width <= 6) {
+    EXPECT_GE(hits.within4, 0.9 * hits.total);
+  }
 }
 
-INSTANTIATE_TEST_SUITE_P(Widths, JunctionsOnChainsTest, ::testing::Values(3, 6));
+INSTANTIATE_TEST_SUITE_P(Widths, JunctionsOnChainsTest, ::testing::Values(3, 6, 10, 14, 18));
 
-// The table in docs/BENCHMARKS.md, every width (not run by default: wider
+// The table in docs/BENCHMARKS.md, every width (not run by default: 24 px
 // strokes are far from the issue's figures yet).
 TEST(JunctionsOnChainsTable, DISABLED_ByWidth) {
-  for (int width : {3, 6, 10, 14, 18, 24}) MeasureJunctions(width, false);
+  for (int width : {3, 6, 10, 14, 18, 24}) MeasureJunctions(width, true);
 }
 
 // Issue 12: dense junctions, several within three widths of each other.
