@@ -545,9 +545,11 @@ DenseOutcome MeasureDense(int width) {
 }
 
 // Measured: 2 px 15 of 16, 3-6 px 16 of 16, 8 px 15 (the star lost), 12 px
-// 13 (three of the comb's T's), 16 px 16; 107 of 112 in all, 16-18 curves
-// for 16 drawn. Without FinalizeOptions.meet_at_junctions 108: at 2 px the
-// bar's arm runs past the next stem 8 px away, and one T lands off.
+// 16, 16 px 14 (two of the hatch's X's); 108 of 112 in all, 16-18 curves
+// for 16 drawn. Before junctions above 6 px were moved to the ink
+// (FinalizeOptions.junctions_to_ink) 107: 12 px 13 (three of the comb's
+// T's), 16 px 16. Without FinalizeOptions.meet_at_junctions 108: at 2 px
+// the bar's arm runs past the next stem 8 px away, and one T lands off.
 TEST(SketchQualityTest, DenseJunctionsWhereTheStrokesMeet) {
   int found = 0, total = 0;
   for (int width : {2, 3, 4, 6, 8, 12, 16}) {
