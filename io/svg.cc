@@ -7,6 +7,8 @@
 #include <set>
 #include <string>
 
+#include <glog/logging.h>
+
 #include "io/file_util.h"
 
 namespace parsimony::io {
@@ -422,6 +424,13 @@ std::string SvgDocument::ToString(const SvgOptions& options) const {
 
 SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
                           const std::string& id_prefix, double stroke_width) {
+  return StrokedCurves(width, height, curves, id_prefix,
+                       std::vector<double>(curves.size(), stroke_width));
+}
+
+SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
+                          const std::string& id_prefix, const std::vector<double>& stroke_widths) {
+  CHECK_EQ(stroke_widths.size(), curves.size());
   SvgDocument doc;
   doc.width_px = width;
   doc.height_px = height;
@@ -430,7 +439,7 @@ SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curv
     path.id = id_prefix + std::to_string(i);
     path.curves.push_back(BezierPath{{curves[i]}, false});
     SvgStroke stroke;
-    stroke.width_px = stroke_width;
+    stroke.width_px = stroke_widths[i];
     stroke.cap = SvgLineCap::kRound;
     stroke.join = SvgLineJoin::kRound;
     path.stroke = stroke;

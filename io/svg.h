@@ -134,6 +134,9 @@ struct SvgDocument {
 // the line-drawing commands draw their result.
 SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
                           const std::string& id_prefix, double stroke_width);
+// The same with one width per curve (`stroke_widths.size() == curves.size()`).
+SvgDocument StrokedCurves(int width, int height, const std::vector<Bezier>& curves,
+                          const std::string& id_prefix, const std::vector<double>& stroke_widths);
 
 // A document of `layers`, bottom first, each one path with id `id_prefix`
 // + index, its outline filled (even-odd) with its gradient and no stroke:

@@ -47,8 +47,9 @@ class SketchCommand final : public Command {
                     "SketchOptions.target_swap_acceptance");
     flags.AddBool("tangent-continuity", &options_.finalize.tangent_continuity,
                   "align the tangents of almost collinear successive curves");
-    flags.AddDouble("stroke-width", &stroke_width_, "stroke width of the output curves in px",
-                    Bounds::OpenClosed(0, 1000).Or(-1, "median line thickness"));
+    flags.AddDouble("stroke-width", &stroke_width_,
+                    "stroke width of every output curve in px, dots included",
+                    Bounds::OpenClosed(0, 1000).Or(-1, "median line thickness; dots their own"));
     flags.AddDouble("split-error", &options_.split.max_rms_px,
                     "initial segments are split until their RMS fitting error is below this (px)",
                     Bounds::OpenClosed(0, 100), "SplitOptions.max_rms_px");
@@ -127,16 +128,19 @@ class SketchCommand final : public Command {
                                            std::max(1.0, width / 2))));
     }
     std::vector<Bezier> curves;
+    // A dot keeps its own width unless the user asked for one width.
+    std::vector<double> widths;
     std::map<int, int> degrees;
     int control_points = 0;
     for (const auto& c : result->curves) {
       curves.push_back(c.curve);
+      widths.push_back(stroke_width_ <= 0 && c.width_px > 0 ? c.width_px : width);
       ++degrees[c.curve.degree()];
       control_points += c.curve.degree() + 1;
     }
     if (!ctx.output.empty()) {
       PARSIMONY_RETURN_IF_ERROR(io::WriteSvg(
-          ctx.output, io::StrokedCurves(result->width, result->height, curves, "curve-", width)));
+          ctx.output, io::StrokedCurves(result->width, result->height, curves, "curve-", widths)));
     }
     nlohmann::json degree_counts = nlohmann::json::object();
     for (const auto& [d, n] : degrees) degree_counts[std::to_string(d)] = n;

@@ -52,6 +52,9 @@ struct FinalCurve {
   bool frozen = false;
   // The curve's first / last point ends a line: no other curve meets it.
   bool free_start = false, free_end = false;
+  // Its own stroke width (px) where it differs from the drawing's: a dot's,
+  // whose ink is wider or narrower than the lines. 0: the drawing's.
+  double width_px = 0;
 };
 
 // `initial_curves[e]` is the fit of segment e before exploration (kept as is

@@ -91,7 +91,8 @@ Status CheckSegment(int id, int num_edges, const char* kind) {
 
 // Dots the energy keeps (DotEnergyOf) become curves of degree 1 along
 // their longest extent (of length 0 for a round one: drawn with a round
-// cap, a disc); each adds its term to the energy either way.
+// cap, a disc) as wide as their ink; each adds its term to the energy
+// either way.
 // A ring (InkDot::ring_radius: a small loop binarization filled) may
 // instead become a closed loop of two cubic half circles, when that costs
 // less than the dot: 2 λ (1 + 3 µ) against the dot's λ (1 + µ) plus
@@ -131,6 +132,10 @@ void AddDots(const std::vector<InkDot>& dots, const EnergyOptions& energy,
     const Vec2 half = dot.half_length * dot.axis;
     c.curve = Bezier({dot.centre - half, dot.centre + half});
     c.free_start = c.free_end = true;
+    // Drawn with round caps, a segment of length 2h and width W covers
+    // 2hW + πW²/4: the width that covers the dot's ink.
+    const double h = dot.half_length;
+    c.width_px = std::max(1.0, (-2 * h + std::sqrt(4 * h * h + M_PI * dot.area_px)) / (M_PI / 2));
     curves->push_back(std::move(c));
     ++result->num_dots;
   }

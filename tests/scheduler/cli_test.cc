@@ -1,5 +1,6 @@
 // Runs the real `parsimony` binary as a user would, and checks exit codes,
 // messages, reports, and that batches resume and shard correctly.
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <set>
@@ -241,6 +242,41 @@ TEST(CliSketchTest, BlankPageGivesEmptySvgAndWarning) {
   text << svg.rdbuf();
   EXPECT_NE(text.str().find("<svg"), std::string::npos);
   EXPECT_EQ(text.str().find("<path"), std::string::npos);
+}
+
+// A dot wider than the lines (a full stop in a 2 px drawing) is drawn as
+// wide as its ink; --stroke-width still sets every curve's width.
+TEST(CliSketchTest, DotsKeepTheirOwnWidth) {
+  TempDir dir;
+  cv::Mat page(80, 120, CV_8UC1, cv::Scalar(255));
+  cv::line(page, cv::Point(10, 40), cv::Point(80, 40), cv::Scalar(0), 2, cv::LINE_AA);
+  cv::circle(page, cv::Point(100, 40), 4, cv::Scalar(0), cv::FILLED, cv::LINE_AA);
+  const std::string in = dir.File("dot.png");
+  cv::imwrite(in, page);
+  const auto widths = [&](const std::string& extra) {
+    const Outcome o =
+        RunParsimony("sketch " + in + " -o " + dir.File("dot.svg") + " --quiet " + extra);
+    EXPECT_EQ(o.code, 0) << o.err;
+    std::ifstream svg(dir.File("dot.svg"));
+    std::stringstream text;
+    text << svg.rdbuf();
+    std::vector<double> out;
+    const std::string key = "stroke-width=\"";
+    for (size_t at = text.str().find(key); at != std::string::npos;
+         at = text.str().find(key, at + 1)) {
+      out.push_back(std::stod(text.str().substr(at + key.size())));
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  std::vector<double> w = widths("");
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_NEAR(w[0], 2.0, 1.0);  // the line
+  EXPECT_NEAR(w[1], 9.0, 1.5);  // the dot, 9 px across
+  w = widths("--stroke-width 3");
+  ASSERT_EQ(w.size(), 2u);
+  EXPECT_EQ(w[0], 3.0);
+  EXPECT_EQ(w[1], 3.0);
 }
 
 TEST(CliSketchTest, ColorAnd16BitScansWork) {

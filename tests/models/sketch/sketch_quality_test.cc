@@ -325,6 +325,7 @@ TEST(SketchQualityTest, SmallLoopsAreKept) {
 // 9.5 px across (DotEnergyOf). The lines keep their accuracy.
 TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
   int dots = 0, kept = 0, specks = 0, speck_curves = 0, kept_at_095 = 0, small = 0;
+  double width_error = 0, worst_width_error = 0;
   for (uint64_t seed : {31, 32, 33}) {
     DrawingOptions o = Base(seed);
     o.thickness = 2 + seed % 3;
@@ -358,14 +359,24 @@ TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
       }
       for (const auto& dot : d.dots) {
         bool found = false;
+        double width = 0;
         for (const auto& c : result->curves) {
           const double r = std::max(1.5, 0.5 * dot.diameter_px);
-          found = found || ((c.curve.front() - dot.centre).norm() <= r &&
-                            (c.curve.back() - dot.centre).norm() <= r);
+          if ((c.curve.front() - dot.centre).norm() <= r &&
+              (c.curve.back() - dot.centre).norm() <= r) {
+            found = true;
+            width = c.width_px;
+          }
         }
         if (lambda == 0.6) {
           ++dots;
           kept += found;
+          if (found) {
+            // Drawn as wide as its ink, not at the lines' width.
+            const double e = std::abs(width - dot.diameter_px);
+            width_error += e;
+            worst_width_error = std::max(worst_width_error, e);
+          }
         } else if (dot.diameter_px < 9) {
           ++small;
           kept_at_095 += found;
@@ -395,7 +406,11 @@ TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
   std::printf("dots kept %d of %d; specks with a curve %d of %d; at lambda 0.95, dots under "
               "9 px kept %d of %d\n",
               kept, dots, speck_curves, specks, kept_at_095, small);
+  std::printf("dots' drawn width against their diameter: mean error %.2f px, worst %.2f px\n",
+              width_error / std::max(1, kept), worst_width_error);
   EXPECT_GE(kept, 0.9 * dots);
+  EXPECT_LE(width_error / std::max(1, kept), 0.75);
+  EXPECT_LE(worst_width_error, 2.0);
   EXPECT_EQ(speck_curves, 0);
   EXPECT_EQ(kept_at_095, 0);
 }
