@@ -53,6 +53,11 @@ class SketchCommand final : public Command {
     flags.AddDouble("split-error", &options_.split.max_rms_px,
                     "initial segments are split until their RMS fitting error is below this (px)",
                     Bounds::OpenClosed(0, 100), "SplitOptions.max_rms_px");
+    flags.AddDouble("corner-angle", &options_.split.corner_angle_deg,
+                    "initial segments are split where the line turns sharper than this "
+                    "(degrees; 0: never)",
+                    Bounds::ClosedOpen(0, 180),
+                    "SplitOptions.corner_angle_deg");
     flags.AddInt("max-proposals", &options_.max_proposals,
                  "stop the exploration after this many proposals",
                  Bounds::Closed(0, 1e12).Or(-1, "cool to the end"), "SketchOptions.max_proposals");

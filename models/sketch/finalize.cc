@@ -233,7 +233,8 @@ bool ArmOf(const Work& w, const Vec2& node_position, int from, int step, Arm* ar
 }
 
 // Where the strokes meeting at each junction (a node with three arms or
-// more: curve ends there, two for a curve passing through) actually meet:
+// more: curve ends there, two for a curve passing through; or a corner,
+// two ends turning sharply) actually meet:
 // the point nearest, in least squares, to the straight lines their pixels
 // follow just outside the node's blob. The skeleton's junction is not that
 // point: at an oblique T it slides along the host toward the obtuse side,
@@ -265,7 +266,11 @@ std::map<int, Vec2> JunctionPoints(const TopoGraph& graph, const std::vector<Wor
   }
   std::map<int, Vec2> out;
   for (const auto& [v, list] : arms) {
-    if (count[v] < 3 || static_cast<int>(list.size()) < count[v]) continue;
+    // Two arms: a corner (SplitAtCorners), where the skeleton cuts the
+    // vertex of an acute turn short. Not a loop's node or another bend:
+    // arms along an arc meet off it.
+    if (count[v] < (graph.nodes[v].corner ? 2 : 3)) continue;
+    if (static_cast<int>(list.size()) < count[v]) continue;
     Eigen::Matrix2d a = Eigen::Matrix2d::Zero();
     Eigen::Vector2d b = Eigen::Vector2d::Zero();
     for (const Arm& arm : list) {

@@ -382,6 +382,110 @@ double CubicSse(const std::vector<Vec2>& pts, const std::vector<double>& w, size
 
 }  // namespace
 
+namespace {
+
+// Splits edge e at pixel index k: a new node there; the edge keeps its
+// first part, the new edge (last in graph->edges) takes the rest.
+void SplitEdgeAt(int e, size_t k, TopoGraph* graph) {
+  const PixelChain& chain = graph->edges[e].pixels;
+  TopoGraph::Node node;
+  node.position = chain.points[k];
+  node.degree = 2;
+  graph->nodes.push_back(node);
+  const int v = static_cast<int>(graph->nodes.size()) - 1;
+  TopoGraph::Edge right;
+  right.from = v;
+  right.to = graph->edges[e].to;
+  right.pixels.points.assign(chain.points.begin() + k, chain.points.end());
+  right.pixels.thickness.assign(chain.thickness.begin() + k, chain.thickness.end());
+  TopoGraph::Edge& left = graph->edges[e];
+  left.to = v;
+  left.pixels.points.resize(k + 1);
+  left.pixels.thickness.resize(k + 1);
+  graph->edges.push_back(std::move(right));
+}
+
+}  // namespace
+
+int SplitAtCorners(const SplitOptions& options, TopoGraph* graph) {
+  if (options.corner_angle_deg <= 0) return 0;
+  const double cos_max = std::cos(options.corner_angle_deg * M_PI / 180);
+  int splits = 0;
+  const size_t num_edges = graph->edges.size();
+  for (size_t e = 0; e < num_edges; ++e) {
+    const PixelChain& chain = graph->edges[e].pixels;
+    const long n = static_cast<long>(chain.points.size());
+    // A closed loop's chain starts and ends at its node: its turns are
+    // measured around it, the node's too.
+    const bool loop = graph->edges[e].from == graph->edges[e].to && n > 4 &&
+                      (chain.points.front() - chain.points.back()).norm() < 1.5;
+    const long period = n - 1;
+    auto at = [&](long i) -> const Vec2& {
+      if (loop) i = ((i % period) + period) % period;
+      return chain.points[i];
+    };
+    // The turn at i between the chords to the pixels `reach` away on either
+    // side: a stroke's skeleton wobbles within its width, so the chords
+    // reach past it.
+    std::vector<double> turn(n, 1.0);  // cosine; 1 = straight
+    std::vector<long> reach(n, 0);
+    for (long i = 0; i < n; ++i) {
+      const long k = std::max<long>(options.min_pixels,
+                                    std::lround(1.5 * chain.thickness[i]));
+      reach[i] = k;
+      // The turn (an angle) at the reach and at twice it. A corner turns
+      // within a short stretch, so the wider chords see about the same
+      // turn, and they see it in full where a thin line's skeleton
+      // rounds the corner over more than the reach (a 50 degree turn of a
+      // 2 px line measures 40 at the reach); an arc keeps turning, about
+      // twice as much at twice the reach, and is not a corner.
+      double angle[2] = {0, 0};
+      for (int scale = 1; scale <= 2; ++scale) {
+        const long ks = scale * k;
+        if (!loop && (i - ks < 0 || i + ks >= n)) break;
+        if (loop && 2 * ks >= period) break;
+        const Vec2 u = at(i) - at(i - ks);
+        const Vec2 v = at(i + ks) - at(i);
+        if (u.norm() < 1e-9 || v.norm() < 1e-9) break;
+        angle[scale - 1] = std::acos(std::clamp(u.normalized().dot(v.normalized()), -1.0, 1.0));
+      }
+      if (angle[1] > 1.5 * angle[0]) continue;
+      turn[i] = std::cos(std::max(angle[0], angle[1]));
+    }
+    // Corners: the sharpest turn of each run sharper than the bound, at
+    // least a reach from the chain's ends and from each other.
+    std::vector<size_t> corners;
+    const long last = loop ? period : n;  // a loop's last pixel is its first
+    bool node_is_corner = false;
+    for (long i = 0; i < last; ++i) {
+      if (turn[i] > cos_max) continue;
+      bool sharpest = true;
+      for (long j = i - reach[i]; j <= i + reach[i]; ++j) {
+        const long jj = loop ? ((j % period) + period) % period : j;
+        if (jj < 0 || jj >= last) continue;
+        if (turn[jj] < turn[i] || (turn[jj] == turn[i] && jj < i)) sharpest = false;
+      }
+      if (!sharpest) continue;
+      if (i < options.min_pixels || i > n - 1 - options.min_pixels) {
+        // Within a few pixels of a loop's node: the node is the corner.
+        node_is_corner = node_is_corner || loop;
+        continue;
+      }
+      if (!corners.empty() && i - static_cast<long>(corners.back()) < reach[i]) continue;
+      corners.push_back(static_cast<size_t>(i));
+    }
+    // A loop turning sharply at its own node needs no split there.
+    if (node_is_corner) graph->nodes[graph->edges[e].from].corner = true;
+    // From the last, so that earlier indices stay valid in edge e.
+    for (auto it = corners.rbegin(); it != corners.rend(); ++it) {
+      SplitEdgeAt(static_cast<int>(e), *it, graph);
+      graph->nodes.back().corner = true;
+      ++splits;
+    }
+  }
+  return splits;
+}
+
 int SplitEdges(const SplitOptions& options, double max_thickness_px, TopoGraph* graph) {
   std::deque<int> queue;
   for (size_t e = 0; e < graph->edges.size(); ++e) queue.push_back(static_cast<int>(e));
@@ -427,22 +531,7 @@ int SplitEdges(const SplitOptions& options, double max_thickness_px, TopoGraph* 
         }
       }
     }
-    // Split at `best`: a new node there; the edge keeps its first half.
-    TopoGraph::Node node;
-    node.position = chain.points[best];
-    node.degree = 2;
-    graph->nodes.push_back(node);
-    const int v = static_cast<int>(graph->nodes.size()) - 1;
-    TopoGraph::Edge right;
-    right.from = v;
-    right.to = graph->edges[e].to;
-    right.pixels.points.assign(chain.points.begin() + best, chain.points.end());
-    right.pixels.thickness.assign(chain.thickness.begin() + best, chain.thickness.end());
-    TopoGraph::Edge& left = graph->edges[e];
-    left.to = v;
-    left.pixels.points.resize(best + 1);
-    left.pixels.thickness.resize(best + 1);
-    graph->edges.push_back(std::move(right));
+    SplitEdgeAt(e, best, graph);
     queue.push_back(e);
     queue.push_back(static_cast<int>(graph->edges.size()) - 1);
     ++splits;

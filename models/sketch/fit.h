@@ -97,7 +97,16 @@ struct SplitOptions {
   double max_rms_px = 2.0;
   // Never split an edge into pieces shorter than this many pixels. >= 3.
   int min_pixels = 6;
+  // Split edges first where they turn sharper than this (degrees, between
+  // the chords 1.5 stroke widths to either side; 0: never), so that the
+  // exploration can keep a drawn corner: a cubic across it can fit under
+  // max_rms_px and round it off.
+  double corner_angle_deg = 40;
 };
+
+// Splits each edge at its corners (SplitOptions::corner_angle_deg).
+// Returns the number of splits made.
+int SplitAtCorners(const SplitOptions& options, TopoGraph* graph);
 
 // Splits edges recursively, each at the point that minimizes the summed
 // error of the two cubic fits (coarse-to-fine search), until each edge's

@@ -29,6 +29,8 @@ struct TopoGraph {
     // node, the cluster size for a junction. Together with the chains'
     // interior points they account for every skeleton pixel kept.
     int num_pixels = 1;
+    // Made where a line turns sharply (SplitAtCorners).
+    bool corner = false;
   };
   struct Edge {
     int from = -1;       // node index at points.front()

@@ -154,6 +154,9 @@ Status SketchOptions::Check() const {
     err << "SplitOptions.max_rms_px = " << split.max_rms_px << " must be > 0";
   } else if (split.min_pixels < 3) {
     err << "SplitOptions.min_pixels = " << split.min_pixels << " must be >= 3";
+  } else if (!(split.corner_angle_deg >= 0 && split.corner_angle_deg < 180)) {
+    err << "SplitOptions.corner_angle_deg = " << split.corner_angle_deg
+        << " must be in [0, 180) (0: no corner splits)";
   } else {
     return Status::Ok();
   }
@@ -219,6 +222,7 @@ StatusOr<SketchResult> VectorizeSkeleton(const cv::Mat& gray, const Skeleton& sk
   const double max_thickness = *std::max_element(thickness.begin(), thickness.end());
   std::nth_element(thickness.begin(), thickness.begin() + thickness.size() / 2, thickness.end());
   result.median_thickness_px = std::max(1.0, thickness[thickness.size() / 2]);
+  SplitAtCorners(options.split, &graph);
   SplitEdges(options.split, max_thickness, &graph);
   result.num_nodes = static_cast<int>(graph.nodes.size());
   result.num_edges = static_cast<int>(graph.edges.size());

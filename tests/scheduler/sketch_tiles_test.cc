@@ -104,7 +104,10 @@ TEST_P(TiledSketchTest, ScoresLikeUntiledForAnyThreadCount) {
   EXPECT_LE(std::abs(static_cast<double>(tiled.curves.size()) -
                      static_cast<double>(untiled.curves.size())),
             std::max(2.0, 0.03 * untiled.curves.size()));
-  EXPECT_GE(jt, ju - 0.03);
+  // Within 3 % or one junction, whichever is more: the tiles' chains
+  // explore other states, and on the sketchy drawing (22 junctions) one
+  // junction is 0.045.
+  EXPECT_GE(jt, ju - std::max(0.03, 1.0 / d.junctions.size()) - 1e-9);
 }
 
 INSTANTIATE_TEST_SUITE_P(Styles, TiledSketchTest,

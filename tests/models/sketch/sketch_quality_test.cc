@@ -6,6 +6,7 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include "engine/rng.h"
 #include "models/sketch/sketch.h"
@@ -479,6 +480,89 @@ INSTANTIATE_TEST_SUITE_P(Widths, JunctionsOnChainsTest, ::testing::Values(3, 6, 
 // strokes are far from the issue's figures yet).
 TEST(JunctionsOnChainsTable, DISABLED_ByWidth) {
   for (int width : {3, 6, 10, 14, 18, 24}) MeasureJunctions(width, true);
+}
+
+// Issue 12 (corners on real keypoints): polygons drawn as closed strokes,
+// their vertices the corners. Per width and seed, a triangle, a
+// quadrilateral, a pentagon and a parallelogram (turns of 50 and 130
+// degrees), each irregular (vertex angles and radii jittered) so that
+// every turn is at least 50 degrees. A corner counts when an output curve
+// ends within 2 px of it (4 px above 6 px widths). Measured: 127 of 128
+// corners, 128 curves for 128 sides. Before corners split the initial
+// segments (SplitOptions.corner_angle_deg): 6-9 of 18 corners on similar
+// drawings, cubics rounding the rest off; with splits at one reach only,
+// 109 (a thin line's rounded 50 degree turn measured 40); without corner
+// points where the arms meet (JunctionPoints), 112: the skeleton stops
+// short of an acute vertex.
+TEST(SketchQualityTest, PolygonCornersAreKept) {
+  int found = 0, total = 0, curves = 0, sides = 0;
+  for (int width : {2, 3, 5, 8}) {
+    for (uint64_t seed : {91, 92}) {
+      Rng rng(seed * 10 + width);
+      cv::Mat image(400, 400, CV_8UC1, cv::Scalar(255));
+      std::vector<Vec2> corners;
+      const Vec2 centres[4] = {{100, 100}, {300, 100}, {100, 300}, {300, 300}};
+      for (int shape = 0; shape < 4; ++shape) {
+        std::vector<Vec2> vertices;
+        const double a0 = rng.Uniform(0, 2 * M_PI);
+        if (shape == 3) {
+          // A parallelogram: sides 110 and 70 px, 50 degrees apart.
+          const Vec2 u(std::cos(a0), std::sin(a0));
+          const Vec2 v(std::cos(a0 + 50 * M_PI / 180), std::sin(a0 + 50 * M_PI / 180));
+          const Vec2 o = centres[shape] - 55 * u - 35 * v;
+          vertices = {o, o + 110 * u, o + 110 * u + 70 * v, o + 70 * v};
+        } else {
+          const int k = 3 + shape;
+          for (int i = 0; i < k; ++i) {
+            const double a = a0 + 2 * M_PI * i / k + rng.Uniform(-0.15, 0.15);
+            vertices.push_back(centres[shape] + rng.Uniform(50, 65) * Vec2(std::cos(a), std::sin(a)));
+          }
+        }
+        std::vector<cv::Point> points;
+        for (const Vec2& p : vertices) {
+          // Pixel (i, j) has its centre at (i + 0.5, j + 0.5): the vertex
+          // drawn at p lies at p + 0.5 (16ths of a pixel: shift 4).
+          points.emplace_back(static_cast<int>(std::lround(p.x() * 16)),
+                              static_cast<int>(std::lround(p.y() * 16)));
+          corners.push_back(p + Vec2(0.5, 0.5));
+        }
+        cv::polylines(image, std::vector<std::vector<cv::Point>>{points}, true, cv::Scalar(0),
+                      width, cv::LINE_AA, 4);
+        sides += static_cast<int>(vertices.size());
+      }
+      SerialExecutor executor;
+      auto result = VectorizeSketch(image, SketchOptions(), SketchConstraints(), executor);
+      ASSERT_TRUE(result.ok()) << result.status().ToString();
+      curves += static_cast<int>(result->curves.size());
+      const double radius = width > 6 ? 4.0 : 2.0;
+      int here = 0;
+      for (const Vec2& c : corners) {
+        bool hit = false;
+        for (const auto& r : result->curves) {
+          hit = hit || (r.curve.front() - c).norm() <= radius || (r.curve.back() - c).norm() <= radius;
+        }
+        here += hit;
+        if (!hit) {
+          double best = 1e9;
+          for (const auto& r : result->curves) {
+            best = std::min({best, (r.curve.front() - c).norm(), (r.curve.back() - c).norm()});
+          }
+          std::printf("  width %d seed %d: corner (%.1f, %.1f) missed, nearest end %.1f px\n",
+                      width, int(seed), c.x(), c.y(), best);
+        }
+      }
+      std::printf("width %d px, seed %d: %d of %zu corners, %zu curves for %zu sides\n", width,
+                  int(seed), here, corners.size(), result->curves.size(), corners.size());
+      found += here;
+      total += static_cast<int>(corners.size());
+    }
+  }
+  std::printf("corners kept %d of %d; %d curves for %d sides\n", found, total, curves, sides);
+  EXPECT_GE(found, 0.9 * total);
+  // Straight sides stay one curve each: no more curves than sides, give
+  // or take a tenth.
+  EXPECT_LE(curves, 1.1 * sides);
+  EXPECT_GE(curves, 0.9 * sides);
 }
 
 // Issue 12: dense junctions, several within three widths of each other.
