@@ -373,12 +373,12 @@ class InkWindow {
  public:
   InkWindow(const cv::Mat& ink, const Vec2& centre, double radius)
       : centre_(centre), radius_(radius) {
-    x0_ = std::max(0, static_cast<int>(std::floor(centre.x() - radius)));
-    y0_ = std::max(0, static_cast<int>(std::floor(centre.y() - radius)));
-    x1_ = std::min(ink.cols, static_cast<int>(std::ceil(centre.x() + radius)) + 1);
-    y1_ = std::min(ink.rows, static_cast<int>(std::ceil(centre.y() + radius)) + 1);
-    for (int y = y0_; y < y1_; ++y) {
-      for (int x = x0_; x < x1_; ++x) {
+    const int x0 = std::max(0, static_cast<int>(std::floor(centre.x() - radius)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(centre.y() - radius)));
+    const int x1 = std::min(ink.cols, static_cast<int>(std::ceil(centre.x() + radius)) + 1);
+    const int y1 = std::min(ink.rows, static_cast<int>(std::ceil(centre.y() + radius)) + 1);
+    for (int y = y0; y < y1; ++y) {
+      for (int x = x0; x < x1; ++x) {
         const Vec2 p(x + 0.5, y + 0.5);
         if ((p - centre).squaredNorm() > radius * radius) continue;
         pixels_.push_back(p);
@@ -446,10 +446,38 @@ class InkWindow {
   double radius_;
   double scale_ = 1;
   std::vector<std::pair<Bezier, double>> fixed_curves_;
-  int x0_ = 0, y0_ = 0, x1_ = 0, y1_ = 0;
   std::vector<Vec2> pixels_;
   std::vector<double> ink_, fixed_;
 };
+
+// The ink window around a junction with every curve but `moving` drawn.
+InkWindow WindowAround(const cv::Mat& ink, const Vec2& centre, double width,
+                       const std::vector<Work>& works, const std::set<int>& moving) {
+  InkWindow window(ink, centre, 1.5 * width + 3);
+  for (size_t h = 0; h < works.size(); ++h) {
+    if (!moving.count(static_cast<int>(h))) window.AddFixed(works[h].curve, StrokeWidth(works[h]));
+  }
+  return window;
+}
+
+// The t in [lo, hi] minimizing f, by golden section over `iterations`
+// steps (f unimodal there): the last bracket's middle; *f_min the lower of
+// its two inner values.
+template <typename F>
+double GoldenSection(const F& f, double lo, double hi, int iterations, double* f_min) {
+  const double phi = 0.5 * (std::sqrt(5.0) - 1);
+  double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
+  double fa = f(a), fb = f(b);
+  for (int iter = 0; iter < iterations; ++iter) {
+    if (fa < fb) {
+      hi = b; b = a; fb = fa; a = hi - phi * (hi - lo); fa = f(a);
+    } else {
+      lo = a; a = b; fa = fb; b = lo + phi * (hi - lo); fb = f(b);
+    }
+  }
+  if (f_min) *f_min = std::min(fa, fb);
+  return 0.5 * (lo + hi);
+}
 
 // Junctions where curves end and none passes through: the point their
 // ends share is the one where the strokes drawn from it best match the ink
@@ -476,13 +504,8 @@ void EndJunctionsToInk(const TopoGraph& graph, const cv::Mat& ink, const std::se
     const Work& first = (*works)[list.front()];
     const Vec2 shared = first.start_node == v ? first.curve.front() : first.curve.back();
     const Vec2 node = graph.nodes[v].position;
-    InkWindow window(ink, node, 1.5 * width + 3);
-    const std::set<int> moving(list.begin(), list.end());
-    for (size_t h = 0; h < works->size(); ++h) {
-      if (!moving.count(static_cast<int>(h))) {
-        window.AddFixed((*works)[h].curve, StrokeWidth((*works)[h]));
-      }
-    }
+    InkWindow window =
+        WindowAround(ink, node, width, *works, std::set<int>(list.begin(), list.end()));
     auto drawn_at = [&](const Vec2& p, bool commit) {
       std::vector<std::pair<Bezier, double>> drawn;
       for (int h : list) {
@@ -575,14 +598,9 @@ void AttachTJunctions(const TopoGraph& graph, const std::map<int, Vec2>& meet,
     if (!ink.empty() && width > kMinInkJunctionWidthPx) {
       const double speed = std::max(1e-6, host.Derivative(t0).norm());
       const double span = std::max(3.0, 0.75 * width) / speed;
-      InkWindow window(ink, host.Eval(t0), 1.5 * width + 3);
       std::set<int> moving;
       for (const auto& e : movable) moving.insert(e.first);
-      for (size_t h = 0; h < works->size(); ++h) {
-        if (!moving.count(static_cast<int>(h))) {
-          window.AddFixed((*works)[h].curve, StrokeWidth((*works)[h]));
-        }
-      }
+      InkWindow window = WindowAround(ink, host.Eval(t0), width, *works, moving);
       auto drawn_at = [&](double t) {
         const Vec2 p = host.Eval(std::clamp(t, 0.0, 1.0));
         std::vector<std::pair<Bezier, double>> drawn;
@@ -604,37 +622,20 @@ void AttachTJunctions(const TopoGraph& graph, const std::map<int, Vec2>& meet,
         const double v = mismatch(t);
         if (v < best) best = v, best_t = t;
       }
-      double lo = best_t - 2 * span / kGrid, hi = best_t + 2 * span / kGrid;
-      const double phi = 0.5 * (std::sqrt(5.0) - 1);
-      double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
-      double fa = mismatch(a), fb = mismatch(b);
-      for (int iter = 0; iter < 12; ++iter) {
-        if (fa < fb) {
-          hi = b; b = a; fb = fa; a = hi - phi * (hi - lo); fa = mismatch(a);
-        } else {
-          lo = a; a = b; fa = fb; b = lo + phi * (hi - lo); fb = mismatch(b);
-        }
-      }
-      const double t = std::min(fa, fb) < best ? (fa < fb ? a : b) : best_t;
-      cost(std::clamp(t, 0.0, 1.0), true);
+      double refined_min = 0;
+      const double refined = GoldenSection(mismatch, best_t - 2 * span / kGrid,
+                                           best_t + 2 * span / kGrid, 12, &refined_min);
+      cost(std::clamp(refined_min < best ? refined : best_t, 0.0, 1.0), true);
       continue;
     }
     if (m != meet.end()) {
       cost(t0, true);
       continue;
     }
-    double lo = std::max(0.0, t0 - 0.15), hi = std::min(1.0, t0 + 0.15);
-    const double phi = 0.5 * (std::sqrt(5.0) - 1);
-    double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
-    double fa = cost(a, false), fb = cost(b, false);
-    for (int iter = 0; iter < 30; ++iter) {
-      if (fa < fb) {
-        hi = b; b = a; fb = fa; a = hi - phi * (hi - lo); fa = cost(a, false);
-      } else {
-        lo = a; a = b; fa = fb; b = lo + phi * (hi - lo); fb = cost(b, false);
-      }
-    }
-    cost(0.5 * (lo + hi), true);
+    const double t = GoldenSection([&](double u) { return cost(u, false); },
+                                   std::max(0.0, t0 - 0.15), std::min(1.0, t0 + 0.15), 30,
+                                   nullptr);
+    cost(t, true);
   }
 }
 
@@ -807,19 +808,17 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
     }
     SolveShared(&works);
   }
+  std::set<int> passed;  // nodes some curve passes through
+  for (const Work& w : works) passed.insert(w.joints.begin(), w.joints.end());
   std::map<int, Vec2> meet;
   if (options.connect_ends && options.meet_at_junctions) {
     meet = JunctionPoints(graph, works);
-    std::set<int> passed;
-    for (const Work& w : works) passed.insert(w.joints.begin(), w.joints.end());
     PinJunctionEnds(meet, passed, &works);
   }
   const cv::Mat no_ink;
   const cv::Mat& junction_ink = options.junctions_to_ink ? ink : no_ink;
   if (!junction_ink.empty()) InkWidths(junction_ink, &works);
   if (!junction_ink.empty() && options.connect_ends) {
-    std::set<int> passed;
-    for (const Work& w : works) passed.insert(w.joints.begin(), w.joints.end());
     EndJunctionsToInk(graph, junction_ink, passed, &works);
   }
   if (options.attach_t_junctions) AttachTJunctions(graph, meet, junction_ink, &works);
