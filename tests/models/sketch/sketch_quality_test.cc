@@ -424,7 +424,8 @@ TEST(SketchQualityTest, DotsAreKeptAndSpecksAreNot) {
 // issue's). Measured on both sets before junctions were moved to the ink
 // (FinalizeOptions.junctions_to_ink), within that radius: 3 px 0.87, 6 px
 // 0.80, 10 px 0.54, 14 px 0.61, 18 px 0.56, 24 px 0.41; after: 0.87, 0.85,
-// 0.73, 0.85, 0.83, 0.55.
+// 0.73, 0.83, 0.85, 0.55; with corners split too (SplitOptions.
+// corner_angle_deg): 0.87, 0.87, 0.75, 0.88, 0.80, 0.62.
 struct JunctionHits {
   int total = 0, within2 = 0, within4 = 0;
   double Recall(int width) const { return double(width > 12 ? within4 : within2) / total; }
@@ -643,12 +644,13 @@ DenseOutcome MeasureDense(int width) {
   return out;
 }
 
-// Measured: 2 px 15 of 16, 3-6 px 16 of 16, 8 px 15 (the star lost), 12 px
-// 16, 16 px 14 (two of the hatch's X's); 108 of 112 in all, 16-18 curves
-// for 16 drawn. Before junctions above 6 px were moved to the ink
-// (FinalizeOptions.junctions_to_ink) 107: 12 px 13 (three of the comb's
-// T's), 16 px 16. Without FinalizeOptions.meet_at_junctions 108: at 2 px
-// the bar's arm runs past the next stem 8 px away, and one T lands off.
+// Measured: 2 px 15 of 16, 3-6 px 16 of 16, 8 px 16, 12 px 16, 16 px 14
+// (two of the hatch's X's); 109 of 112 in all, 16-18 curves for 16 drawn.
+// Before junctions above 6 px were moved to the ink (FinalizeOptions.
+// junctions_to_ink) and corners split (SplitOptions.corner_angle_deg)
+// 107: 8 px 15 (the star lost), 12 px 13 (three of the comb's T's), 16 px
+// 16. Without FinalizeOptions.meet_at_junctions 108: at 2 px the bar's arm
+// runs past the next stem 8 px away, and one T lands off.
 TEST(SketchQualityTest, DenseJunctionsWhereTheStrokesMeet) {
   int found = 0, total = 0;
   for (int width : {2, 3, 4, 6, 8, 12, 16}) {
