@@ -198,8 +198,12 @@ TEST(BatchCliTest, ASecondBatchOnTheSameDirectoryIsRefusedNamingTheHolder) {
   TempDir dir;
   WriteDrawings(dir, "in", 6);
   const std::string out = dir.File("out");
+  // Each image anneals for half a second, so that the holder still holds
+  // the lock when the second batch asks for it however loaded the machine
+  // is (six small drawings took well under a second, and a CI run once saw
+  // the holder done before the second batch started).
   const pid_t holder = Spawn({"batch", "sketch", dir.File("in"), "-o", out, "-j", "1",
-                              "--threads", "1", "--quiet"});
+                              "--threads", "1", "--quiet", "--max-seconds", "0.5"});
   // Wait for the holder to take the lock (its plan file appears after).
   for (int i = 0; i < 200 && !fs::exists(out + "/batch-plan.json"); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
