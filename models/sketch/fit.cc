@@ -420,10 +420,8 @@ int SplitAtCorners(const SplitOptions& options, TopoGraph* graph) {
     const bool loop = graph->edges[e].from == graph->edges[e].to && n > 4 &&
                       (chain.points.front() - chain.points.back()).norm() < 1.5;
     const long period = n - 1;
-    auto at = [&](long i) -> const Vec2& {
-      if (loop) i = ((i % period) + period) % period;
-      return chain.points[i];
-    };
+    auto wrap = [&](long i) { return loop ? ((i % period) + period) % period : i; };
+    auto at = [&](long i) -> const Vec2& { return chain.points[wrap(i)]; };
     // The turn at i between the chords to the pixels `reach` away on either
     // side: a stroke's skeleton wobbles within its width, so the chords
     // reach past it.
@@ -461,7 +459,7 @@ int SplitAtCorners(const SplitOptions& options, TopoGraph* graph) {
       if (turn[i] > cos_max) continue;
       bool sharpest = true;
       for (long j = i - reach[i]; j <= i + reach[i]; ++j) {
-        const long jj = loop ? ((j % period) + period) % period : j;
+        const long jj = wrap(j);
         if (jj < 0 || jj >= last) continue;
         if (turn[jj] < turn[i] || (turn[jj] == turn[i] && jj < i)) sharpest = false;
       }
