@@ -3,6 +3,7 @@
 add_library(parsimony_io STATIC
   constraints.cc
   dpp_format.cc
+  dpp_residual.cc
   file_util.cc
   image.cc
   image_codecs.cc

@@ -44,8 +44,9 @@ constexpr char kMagic[4] = {'P', 'D', 'P', 'P'};
 // Version 2 adds two header bytes, the colour step and the position grid,
 // and colours that copy a neighbour's (io/point_model.h). Version 1 files
 // still decode.
-constexpr uint8_t kVersion = 2;
-size_t HeaderBytes(int version) { return version >= 2 ? 19 : 17; }
+// Version 3 adds the residual layer (io/dpp_residual.h) and its length.
+constexpr uint8_t kVersion = 3;
+size_t HeaderBytes(int version) { return version >= 3 ? 23 : version >= 2 ? 19 : 17; }
 bool ValidPositionsPerPx(int n) { return n == 1 || n == 2 || n == 4; }
 constexpr size_t kCrcBytes = 4;
 constexpr int kMaxSide = 65535;
@@ -103,6 +104,17 @@ Status CheckPointImage(const PointImage& image) {
           "] x [0, " + std::to_string(image.height) + "]");
     }
   }
+  const ResidualLayer& r = image.residual;
+  if (!r.empty()) {
+    if ((r.planes.size() != 1 && r.planes.size() != 3) || r.planes[0].width != image.width ||
+        r.planes[0].height != image.height || r.luma_code < 0 ||
+        r.luma_code > kMaxResidualCode || r.chroma_code < 0 ||
+        r.chroma_code > kMaxResidualCode) {
+      return InvalidArgument("PointImage.residual was not made for a " +
+                             std::to_string(image.width) + " x " +
+                             std::to_string(image.height) + " image by MakeResidualLayer");
+    }
+  }
   return Status::Ok();
 }
 
@@ -112,14 +124,14 @@ Status CheckPointImage(const PointImage& image) {
 using internal::QuotePath;
 
 std::string EncodePointImage(const PointImage& image) {
-  return internal::EncodePointImage(image, internal::kVersion);
+  return internal::EncodePointImage(image, image.residual.empty() ? 2 : 3);
 }
 
 std::string internal::EncodePointImage(const PointImage& image, int version) {
   const Status valid = internal::CheckPointImage(image);
   CHECK(valid.ok()) << "EncodePointImage: " << valid.message();
-  CHECK(version == 2 ||
-        (version == 1 && image.colour_step == 1 && image.positions_per_px == 4))
+  CHECK(version == 3 || (version == 2 && image.residual.empty()) ||
+        (version == 1 && image.residual.empty() && image.colour_step == 1 && image.positions_per_px == 4))
       << "EncodePointImage: version " << version << " cannot hold colour step "
       << image.colour_step << " and " << image.positions_per_px << " positions per px";
   const int g = image.positions_per_px;
@@ -141,6 +153,8 @@ std::string internal::EncodePointImage(const PointImage& image, int version) {
   internal::CodePoints(encoder, image.width, image.height, points.size(),
                        ColourLevels(image.colour_step), g, /*copy_modes=*/version >= 2, points);
   const std::string payload = encoder.Finish();
+  const std::string residual =
+      version >= 3 ? internal::EncodeResidual(image.residual) : std::string();
 
   std::string out(internal::kMagic, sizeof(internal::kMagic));
   out.push_back(static_cast<char>(version));
@@ -152,7 +166,9 @@ std::string internal::EncodePointImage(const PointImage& image, int version) {
     out.push_back(static_cast<char>(image.colour_step));
     out.push_back(static_cast<char>(g));
   }
+  if (version >= 3) internal::PutLe(out, residual.size(), 4);
   out += payload;
+  out += residual;
   internal::PutLe(
       out,
       internal::Crc32(reinterpret_cast<const uint8_t*>(out.data()), out.size()),
@@ -185,7 +201,7 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
       return InvalidArgument(
           prefix + "written by a newer parsimony (format version " +
           std::to_string(data[4]) +
-          ", this build reads versions 1 and 2); read it with a newer parsimony");
+          ", this build reads versions 1 to 3); read it with a newer parsimony");
     }
     return DataLoss(prefix +
                     "format version 0 does not exist; the file is "
@@ -213,7 +229,8 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                     " points, more than the format's limit of 2^24; the file "
                     "is corrupt, re-create it");
   }
-  const uint64_t expected = header_bytes + payload_bytes + kCrcBytes;
+  const uint64_t residual_bytes = version >= 3 ? internal::GetLe(data + 19, 4) : 0;
+  const uint64_t expected = header_bytes + payload_bytes + residual_bytes + kCrcBytes;
   if (size != expected) {
     if (size < expected) {
       return DataLoss(prefix + "the file is truncated (" +
@@ -267,6 +284,13 @@ StatusOr<PointImage> DecodePointImage(const std::string& bytes,
   }
 
   PointImage image;
+  if (version >= 3) {
+    const std::string problem = internal::DecodeResidual(
+        data + header_bytes + payload_bytes, residual_bytes, width, height, &image.residual);
+    if (!problem.empty()) {
+      return DataLoss(prefix + problem + "; the file is corrupt, re-create it");
+    }
+  }
   image.width = width;
   image.height = height;
   image.colour_step = colour_step;

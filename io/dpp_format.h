@@ -6,15 +6,22 @@
 // Layout (integers little-endian):
 //   offset  size  field
 //        0     4  magic "PDPP"
-//        4     1  format version V, 1 or 2
+//        4     1  format version V, 1, 2 or 3
 //        5     2  width in pixels, 1 to 65535
 //        7     2  height in pixels, 1 to 65535
 //        9     4  point count, 0 to 2^24
 //       13     4  payload length L in bytes
 //       17     1  (V = 2 only) colour step s, 1 to 64; version 1 means s = 1
 //       18     1  (V = 2 only) positions per px g: 1, 2 or 4; version 1: 4
-//        H     L  payload: the points, entropy coded (see below); H = 17 or 19
-//    H + L     4  CRC-32 (IEEE 802.3, as zlib's crc32) of bytes [0, H + L)
+//       19     4  (V = 3 only) residual layer length R in bytes
+//        H     L  payload: the points, entropy coded (see below); H = 17, 19
+//                 or 23
+//    H + L     R  (V = 3 only) the residual layer (io/dpp_residual.h)
+//  H + L + R   4  CRC-32 (IEEE 802.3, as zlib's crc32) of bytes [0, H + L + R)
+//
+// Version 3 is version 2 with a residual layer: DCT blocks that the decoder
+// adds to the points' rendering, for photographs (io/dpp_residual.h). A file
+// without one is written as version 2, byte for byte as before.
 //
 // Payload. Coordinates are quantized to a grid of 1/g px: qx = round(g x) in
 // [0, g width], qy = round(g y) in [0, g height]; each halving of g saves
@@ -45,6 +52,7 @@
 #include <vector>
 
 #include "engine/status.h"
+#include "io/dpp_residual.h"
 
 namespace parsimony::io {
 
@@ -77,6 +85,8 @@ struct PointImage {
   int positions_per_px = 4;
   // At most kMaxDppPoints points, in any order; duplicates are kept.
   std::vector<ColoredPoint> points;
+  // Added to the points' rendering (io/dpp_residual.h); empty in most files.
+  ResidualLayer residual;
 };
 
 // The largest point count a .dpp file may hold (2^24).
@@ -101,13 +111,15 @@ std::string EncodePointImage(const PointImage& image);
 //                     bytes after the checksum, a checksum mismatch, or a
 //                     header or payload that breaks the format's rules (zero
 //                     or absurd size, a count above 2^24 or more points than
-//                     the payload can hold, coordinates outside the image);
+//                     the payload can hold, coordinates outside the image, a
+//                     residual layer too short for the image's blocks);
 //   kInvalidArgument  a format version this build does not read (a file
 //                     written by a newer parsimony).
 // Never reads outside `bytes`. Memory is O(point count), and the count is
 // checked against the payload length before anything is allocated (a payload
 // byte holds at most 256 points), so a corrupt or crafted count cannot make
-// it allocate more than about 12 KB per byte of input.
+// it allocate more than about 12 KB per byte of input; a residual layer
+// allocates at most about 4 KB per byte of it (io/dpp_residual.h).
 // Thread-safe.
 StatusOr<PointImage> DecodePointImage(const std::string& bytes,
                                       const std::string& name_for_messages);
@@ -123,8 +135,9 @@ StatusOr<PointImage> ReadPointImage(const std::string& path);
 
 namespace internal {
 
-// EncodePointImage in format `version`: 2 (what EncodePointImage writes) or
-// 1 (colour step 1 only, no colour copies), for tests of reading old files.
+// EncodePointImage in format `version`: 3 (what EncodePointImage writes with
+// a residual layer), 2 (without one) or 1 (colour step 1 only, no colour
+// copies), for tests of reading old files.
 std::string EncodePointImage(const PointImage& image, int version);
 
 // CRC-32 of `size` bytes at `data`: reflected polynomial 0xEDB88320, initial

@@ -18,6 +18,7 @@ add_library(parsimony_cli STATIC
   cli.cc
   commands.cc
   dpp_command.cc
+  dpp_decompress_command.cc
   dpp_contour_command.cc
   dpp_lines_command.cc
   dpp_sketch_command.cc

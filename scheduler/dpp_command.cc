@@ -1,6 +1,6 @@
-// `parsimony dpp compress` / `dpp decompress`: images as colored Delaunay
-// points (models/dpp/compression.h, thesis 6.3.4) in the .dpp format
-// (io/dpp_format.h).
+// `parsimony dpp compress`: images as colored Delaunay points
+// (models/dpp/compression.h, thesis 6.3.4) in the .dpp format
+// (io/dpp_format.h); `dpp decompress` is in dpp_decompress_command.cc.
 #include "scheduler/dpp_command.h"
 
 #include <algorithm>
@@ -12,13 +12,11 @@
 #include <utility>
 #include <vector>
 
-#include <Eigen/Eigenvalues>
 #include <opencv2/imgproc.hpp>
 
 #include "io/dpp_format.h"
 #include "io/image.h"
 #include "io/image_metrics.h"
-#include "io/svg.h"
 #include "models/dpp/compression.h"
 #include "scheduler/dpp_sizing.h"
 #include "scheduler/dpp_tiled.h"
@@ -33,9 +31,7 @@ namespace dpp = models::dpp;
 // What a user of a codec asks first: how close the decoded file (its
 // quantized points, as `dpp decompress` renders them) is to the input.
 void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json* result) {
-  bool gray = true;
-  const dpp::CompressedImage points = FromPointImage(file, &gray);
-  const cv::Mat decoded = dpp::RenderPoints(points, gray ? 1 : 3, 1.0);
+  const cv::Mat decoded = RenderFile(file, 1.0);
   cv::Mat reference = input;
   if (input.channels() != decoded.channels()) {
     cv::cvtColor(input, reference, decoded.channels() == 1 ? cv::COLOR_BGR2GRAY
@@ -101,6 +97,13 @@ class DppCompressCommand final : public Command {
                     Bounds::Closed(0.25, 1).Or(0, "auto"), "CompressionOptions.position_step_px");
     flags.AddInt("chains", &options_.num_chains, "parallel tempering replicas",
                  Bounds::Closed(1, 256), "CompressRunOptions.num_chains");
+    flags.AddDouble("point-share", &point_share_,
+                    "with --bytes, the share of the file the points take; the rest holds a "
+                    "residual layer of DCT blocks for texture (io/dpp_residual.h). 1 stores "
+                    "points only, which `dpp decompress --svg` shows in full (default: chosen "
+                    "by SSIM after half the annealing; points only for images in tiles, and "
+                    "with --colour-step)",
+                    Bounds::OpenClosed(0, 1).Or(-1, "auto"));
     flags.AddInt("tile", &tiles_.tile_px,
                  "images wider or taller than this (px) are compressed in tiles of about this "
                  "side, concurrently, with seams re-annealed",
@@ -125,6 +128,10 @@ class DppCompressCommand final : public Command {
         return InvalidArgument("--bytes and --points both size the file; give one of them");
       }
     }
+    if (point_share_ > 0 && bytes_text_.empty()) {
+      return InvalidArgument("--point-share splits a --bytes budget between points and a "
+                             "residual layer; give --bytes too");
+    }
     return options_.Check();
   }
   StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
@@ -148,10 +155,19 @@ class DppCompressCommand final : public Command {
                                "least " + std::to_string(smallest) + " bytes (header and the "
                                "four corners); give at least that");
       }
+    }
+    // The bytes of the points; a residual layer fills the rest of the budget.
+    // Unless --point-share says, the points take it all until
+    // ChoosePointShare (below) has seen them annealed.
+    int64_t point_budget =
+        budget > 0 && !tiled && point_share_ > 0
+            ? std::max(smallest, static_cast<int64_t>(std::floor(budget * point_share_)))
+            : budget;
+    if (budget > 0) {
       // Tiles run at this count; a whole image places this many points
       // greedily to measure their bytes (below), the count it was tuned at.
       o.model.max_points = tiled ? PointsFor(0.985 * budget, smallest, kStartBytesPerPoint)
-                                 : PointsFor(0.95 * budget, smallest, kGreedyBytesPerPoint);
+                                 : PointsFor(0.95 * point_budget, smallest, kGreedyBytesPerPoint);
       if (!flags_->WasSet("proposals")) {
         o.proposals = DefaultProposals(o.model.max_points);
       }
@@ -165,14 +181,20 @@ class DppCompressCommand final : public Command {
     RunSummary summary;
     TemperingCallback callback = ctx.monitor->Callback("dpp compress: " + ctx.input);
     if (tiled) {
+      if (point_share_ > 0 && point_share_ < 1) {
+        std::fprintf(stderr,
+                     "parsimony: warning: %s: images in tiles store points only; --point-share "
+                     "is ignored (raise --tile above the image's size for a residual layer)\n",
+                     ctx.input.c_str());
+      }
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
       return RunTiled(ctx, image->pixels, gray, budget, smallest, sized, o, executor);
     }
     // From the annealed points (ChooseColourStep).
-    const bool choose_step = ChoosesColourStep(budget);
+    const bool choose_step = ChoosesColourStep(point_budget);
     int64_t second_proposals = 0;
     StatusOr<dpp::CompressedImage> points = [&]() -> StatusOr<dpp::CompressedImage> {
-      if (budget <= 0) return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
+      if (point_budget <= 0) return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
       // The point count from the bytes per point of the greedy start, so
       // that the chain anneals about the points the file will hold: grown
       // afterwards, points are placed greedily, not annealed (a start from
@@ -180,15 +202,15 @@ class DppCompressCommand final : public Command {
       StatusOr<dpp::CompressedImage> start =
           dpp::GreedyPoints(image->pixels, o.model.max_points, o.model);
       if (!start.ok()) return start.status();
-      const int n = static_cast<int>(start->points.size()) - 4;
       // The steps the result will likely take: an annealed set of this
       // size leaves about kAnnealedErrorPerGreedy of the greedy one's error.
       const DppSteps steps = StepsFor(image->pixels, *start, o.model, sized, colour_step_,
-                                   kAnnealedErrorPerGreedy);
+                                      kAnnealedErrorPerGreedy);
+      const int n = static_cast<int>(start->points.size()) - 4;
       const int64_t size = static_cast<int64_t>(
           io::EncodePointImage(ToPointImage(*start, gray, steps)).size());
       const double per_point = n > 0 ? std::max(0.5, double(size - smallest) / n) : kStartBytesPerPoint;
-      o.model.max_points = PointsFor(0.985 * budget, smallest, kAnnealedBytesPerGreedy * per_point);
+      o.model.max_points = PointsFor(0.985 * point_budget, smallest, kAnnealedBytesPerGreedy * per_point);
       if (!flags_->WasSet("proposals")) {
         o.proposals = DefaultProposals(o.model.max_points);
       }
@@ -204,13 +226,35 @@ class DppCompressCommand final : public Command {
     if (!points.ok()) return points.status();
     DppSteps steps = StepsFor(image->pixels, *points, o.model, sized, colour_step_);
     RunSummary second_summary;
+    double point_share = point_share_ > 0 ? point_share_ : 1;
+    // What ChoosePointShare saw, after the first half of the annealing.
+    nlohmann::json share_choice;
     if (choose_step) {
       // The second half of the proposals anneals the set grown for the step
       // chosen: points added greedily after a single run stay where the
       // greedy pass put them (the 9 emoji AVIF fits at 1 KB: SSIM 0.9461
       // with one run, 0.9538 with a second at the same step).
+      if (point_share_ < 0) {
+        // Judged on the annealed points: annealing gains far more on
+        // points alone than on a few points under a residual layer, so that
+        // greedy sets mislead (emoji at 4 and 8 KB look better with a layer
+        // before annealing and are worse after).
+        StatusOr<PointShareChoice> share = ChoosePointShare(image->pixels, gray, budget, smallest,
+                                                            o.model, *points, steps);
+        if (!share.ok()) return share.status();
+        point_share = share->share;
+        share_choice = {{"points_only_ssim", share->points_ssim},
+                        {"best_layer_ssim", share->layer_ssim},
+                        {"best_layer_point_share", share->layer_share},
+                        {"point_share", share->share}};
+        if (share->share < 1) {
+          point_budget = std::max(smallest, static_cast<int64_t>(share->share * budget));
+          points = std::move(share->start);
+          steps = StepsFor(image->pixels, *points, o.model, sized, colour_step_);
+        }
+      }
       StatusOr<ColourStepChoice> choice =
-          ChooseColourStep(image->pixels, gray, budget, smallest, o.model, *points, steps);
+          ChooseColourStep(image->pixels, gray, point_budget, smallest, o.model, *points, steps);
       if (!choice.ok()) return choice.status();
       steps = choice->steps;
       dpp::CompressRunOptions again = o;
@@ -226,8 +270,15 @@ class DppCompressCommand final : public Command {
     std::string bytes = io::EncodePointImage(out);
     int resizes = 0;
     if (budget > 0) {
-      PARSIMONY_RETURN_IF_ERROR(FitToBudget(image->pixels, gray, budget, smallest, o.model, steps,
-                                            &*points, &out, &bytes, &resizes));
+      PARSIMONY_RETURN_IF_ERROR(FitToBudget(image->pixels, gray, point_budget, smallest, o.model,
+                                            steps, &*points, &out, &bytes, &resizes));
+      if (point_budget < budget) {
+        const cv::Mat reference = EightBit(image->pixels);
+        const cv::Mat base = DecodedAs(*points, gray, steps, reference.channels());
+        out.residual = FitResidual(reference, base,
+                                   budget - static_cast<int64_t>(bytes.size()));
+        bytes = io::EncodePointImage(out);
+      }
       if (static_cast<double>(bytes.size()) < 0.9 * budget) {
         std::fprintf(stderr,
                      "parsimony: warning: %s: %zu bytes of --bytes %lld: no further point lowers "
@@ -244,6 +295,17 @@ class DppCompressCommand final : public Command {
         {"bytes", bytes.size()},
         {"bits_per_pixel", 8.0 * bytes.size() / pixels},
         {"run", RunReport(summary)}};
+    if (!out.residual.empty()) {
+      const size_t residual = io::internal::EncodeResidual(out.residual).size();
+      result["residual"] = {{"bytes", residual},
+                            {"point_share", point_share},
+                            {"luma_step", io::ResidualStep(out.residual.luma_code)},
+                            {"chroma_step", io::ResidualStep(out.residual.chroma_code)}};
+      result["brief"] = ctx.input + ": " + std::to_string(out.points.size()) + " points and a " +
+                        std::to_string(residual) + "-byte residual layer, " +
+                        std::to_string(bytes.size()) + " bytes";
+    }
+    if (!share_choice.is_null()) result["point_share_choice"] = share_choice;
     if (choose_step) {
       result["colour_step"] = steps.colour;
       result["run_after_colour_step"] = RunReport(second_summary);
@@ -383,168 +445,15 @@ class DppCompressCommand final : public Command {
   int points_ = -1;
   int colour_step_ = 0;       // 0: StepsFor chooses
   double position_step_ = 0;  // 0: AutoPositionStep chooses
+  double point_share_ = -1;   // -1: ChoosePointShare
   std::string bytes_text_;
   const FlagParser* flags_ = nullptr;
-};
-
-// ---------------------------------------------------------------------------
-// Triangles as SVG. SVG cannot interpolate three vertex colours, so each
-// triangle gets a two-stop linear gradient: colour varies along one
-// direction u only, c(x) = c̄ + B (u·(x - x̄)), x̄ and c̄ the vertex means.
-// u and B minimize Σ_k |c_k - c̄ - B (u·d_k)|² over the vertices (d_k =
-// p_k - x̄, e_k = c_k - c̄). For fixed u, B = Σ e_k t_k / Σ t_k² with
-// t_k = u·d_k, and the best u maximizes uᵀ Dᵀ E Eᵀ D u / uᵀ Dᵀ D u (rows of D
-// and E: d_k and e_k), a 2x2 generalized eigenproblem. That u is the
-// direction of steepest change: when the three colours lie on one line in
-// colour space (a grey triangle, a blend of two colours) it is the gradient
-// of the triangle's affine colour (of its luminance, say) and the fit is
-// exact; otherwise it weighs every channel's change (for an equilateral
-// triangle, the top eigenvector of GᵀG, G the colour Jacobian), and the
-// third colour's part that lies off the line is the residual.
-// Because a triangle's area covariance is proportional to Σ d_k d_kᵀ, this
-// vertex fit is also the least-squares fit of the affine colour over the
-// triangle's area. The stops sit where the vertices project to the
-// extremes of t, so "pad" never acts inside the triangle; stop colours are
-// clamped to [0, 1].
-// ---------------------------------------------------------------------------
-
-// Vertex colours at most one 8-bit level apart get a flat fill: a gradient
-// could show at most one band edge there.
-constexpr double kFlatSpread = 1.5 / 255;
-
-io::SvgPaint TrianglePaint(const std::array<Vec2, 3>& p,
-                           const std::array<Eigen::Vector3d, 3>& c) {
-  const Vec2 x_mean = (p[0] + p[1] + p[2]) / 3;
-  const Eigen::Vector3d c_mean = (c[0] + c[1] + c[2]) / 3;
-  const Eigen::Vector3d spread =
-      c[0].cwiseMax(c[1]).cwiseMax(c[2]) - c[0].cwiseMin(c[1]).cwiseMin(c[2]);
-  const auto flat = Rgba{c_mean[0], c_mean[1], c_mean[2], 1};
-  if (spread.maxCoeff() < kFlatSpread) return flat;
-  Eigen::Matrix<double, 3, 2> d;
-  Eigen::Matrix3d e;
-  for (int k = 0; k < 3; ++k) {
-    d.row(k) = (p[k] - x_mean).transpose();
-    e.row(k) = (c[k] - c_mean).transpose();
-  }
-  const Eigen::Matrix2d shape = d.transpose() * d;
-  const Eigen::Matrix<double, 2, 3> de = d.transpose() * e;
-  // A sliver (or a triangle of repeated points) has no direction to fit.
-  if (!(shape.determinant() > 1e-9 * shape.trace() * shape.trace())) return flat;
-  Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::Matrix2d> solver(de * de.transpose(), shape);
-  if (solver.info() != Eigen::Success) return flat;
-  const Vec2 u = solver.eigenvectors().col(1).normalized();  // largest eigenvalue
-  Eigen::Vector3d t;
-  for (int k = 0; k < 3; ++k) t[k] = u.dot(d.row(k).transpose());
-  const Eigen::Vector3d b = e.transpose() * t / t.squaredNorm();
-  const double t0 = t.minCoeff(), t1 = t.maxCoeff();
-  auto color = [&](double tk) {
-    const Eigen::Vector3d v = (c_mean + b * tk).cwiseMax(0.0).cwiseMin(1.0);
-    return Rgba{v[0], v[1], v[2], 1};
-  };
-  LinearGradient g;
-  g.p0 = x_mean + t0 * u;
-  g.p1 = x_mean + t1 * u;
-  g.from = color(t0);
-  g.to = color(t1);
-  return g;
-}
-
-// The triangles of `points` at `scale` x their coordinates on a
-// width x height canvas, one closed path each. Antialiased, two triangles
-// sharing an edge each cover the pixels on it partly, and the background
-// shows through as hairline seams. The document asks for
-// shape-rendering="crispEdges" instead: each pixel goes to the triangle
-// holding its centre, which is also how RenderPoints samples, and edges
-// between triangles are not image edges (colour is nearly continuous across
-// them), so nothing is lost. Measured with rsvg-convert on a 128 x 96
-// test image against the PNG decode: SSIM 0.969 with crispEdges, 0.900 with
-// a 0.5 px stroke in each triangle's own paint instead (seams still show),
-// 0.956 with a 1 px stroke, 0.50 with neither. A renderer that ignores the
-// hint shows the seams.
-io::SvgDocument TriangleSvg(const io::PointImage& points,
-                            const std::vector<std::array<int, 3>>& triangles, double scale,
-                            int width, int height) {
-  io::SvgDocument doc;
-  doc.width_px = width;
-  doc.height_px = height;
-  doc.shape_rendering = io::SvgShapeRendering::kCrispEdges;
-  for (const auto& tri : triangles) {
-    std::array<Vec2, 3> p;
-    std::array<Eigen::Vector3d, 3> c;
-    for (int k = 0; k < 3; ++k) {
-      const io::ColoredPoint& v = points.points[tri[k]];
-      p[k] = Vec2(v.x * scale, v.y * scale);
-      c[k] = Eigen::Vector3d(v.r, v.g, v.b) / 255.0;
-    }
-    io::SvgPath path;
-    path.polylines.push_back(Polyline{{p[0], p[1], p[2]}, true});
-    path.fill = TrianglePaint(p, c);
-    doc.elements.push_back(std::move(path));
-  }
-  return doc;
-}
-
-class DppDecompressCommand final : public Command {
- public:
-  void RegisterFlags(FlagParser& flags) override {
-    flags.AddDouble("scale", &scale_, "render at this multiple of the stored size",
-                    Bounds::OpenClosed(0, 16));
-    flags.AddString("svg", &svg_,
-                    "also write the triangles as SVG here, at the decoded size, one linear "
-                    "gradient each (for single runs: in a batch every job writes this file)");
-  }
-  Status CheckOptions() const override { return Status::Ok(); }
-  std::vector<NamedPath> ExtraOutputs() const override { return {{"--svg", svg_, ".svg"}}; }
-  StatusOr<nlohmann::json> Run(const JobContext& ctx) override {
-    StatusOr<io::PointImage> in = io::ReadPointImage(ctx.input);
-    if (!in.ok()) return in.status();
-    const double out_pixels = in->width * scale_ * in->height * scale_;
-    if (out_pixels > static_cast<double>(ctx.load.max_pixels)) {
-      return ResourceExhausted(ctx.input + ": decoding at --scale " + FormatNumber(scale_) +
-                               " makes " + FormatNumber(std::round(out_pixels)) +
-                               " pixels, more than --max-pixels allows; lower --scale");
-    }
-    bool gray = true;
-    const dpp::CompressedImage points = FromPointImage(*in, &gray);
-    // RenderPoints' size.
-    const int width = std::max(1, static_cast<int>(std::lround(in->width * scale_)));
-    const int height = std::max(1, static_cast<int>(std::lround(in->height * scale_)));
-    if (!ctx.output.empty()) {
-      const cv::Mat image = dpp::RenderPoints(points, gray ? 1 : 3, scale_);
-      PARSIMONY_RETURN_IF_ERROR(io::WritePng(ctx.output, image));
-    }
-    nlohmann::json result = {{"brief", ctx.input + ": " + std::to_string(width) + "x" +
-                                           std::to_string(height) + " from " +
-                                           std::to_string(in->points.size()) + " points"},
-                             {"width", width},
-                             {"height", height},
-                             {"points", in->points.size()}};
-    if (!svg_.empty()) {
-      // Triangulated as RenderPoints does, scaled first, so that the SVG
-      // splits cocircular quadruples by the same diagonals as the PNG.
-      dpp::CompressedImage scaled = points;
-      for (auto& p : scaled.points) p = {p[0] * scale_, p[1] * scale_};
-      const std::vector<std::array<int, 3>> triangles = dpp::TriangulatePoints(scaled);
-      PARSIMONY_RETURN_IF_ERROR(
-          io::WriteSvg(svg_, TriangleSvg(*in, triangles, scale_, width, height)));
-      result["svg"] = svg_;
-      result["triangles"] = triangles.size();
-    }
-    return result;
-  }
-
- private:
-  double scale_ = 1.0;
-  std::string svg_;
 };
 
 }  // namespace
 
 std::unique_ptr<Command> MakeDppCompressCommand() {
   return std::make_unique<DppCompressCommand>();
-}
-std::unique_ptr<Command> MakeDppDecompressCommand() {
-  return std::make_unique<DppDecompressCommand>();
 }
 
 models::dpp::CompressedImage FromPointImage(const io::PointImage& in, bool* gray) {

@@ -240,4 +240,84 @@ Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixe
   return Status::Ok();
 }
 
+cv::Mat RenderFile(const io::PointImage& file, double scale) {
+  bool gray = true;
+  const dpp::CompressedImage points = FromPointImage(file, &gray);
+  const int channels = gray && file.residual.planes.size() <= 1 ? 1 : 3;
+  return io::AddResidual(dpp::RenderPoints(points, channels, scale), file.residual);
+}
+
+io::ResidualLayer FitResidual(const cv::Mat& image, const cv::Mat& base, int64_t room) {
+  // The layer's length field.
+  room -= 4;
+  const io::ResidualTransform transform = io::TransformResidual(image, base);
+  const auto layer_at = [&](int code) {
+    return io::QuantizeResidual(transform, code,
+                                std::min(io::kMaxResidualCode, code + kChromaCodeOffset));
+  };
+  const auto size_of = [](const io::ResidualLayer& layer) {
+    return static_cast<int64_t>(io::internal::EncodeResidual(layer).size());
+  };
+  io::ResidualLayer coarsest = layer_at(io::kMaxResidualCode);
+  if (size_of(coarsest) > room) return {};
+  // Bytes fall as the step grows (not strictly: a few bytes either way at
+  // neighbouring steps), so a bisection finds the finest that fits.
+  int lo = 0, hi = io::kMaxResidualCode;  // hi fits
+  io::ResidualLayer best = std::move(coarsest);
+  while (lo < hi) {
+    const int mid = (lo + hi) / 2;
+    io::ResidualLayer layer = layer_at(mid);
+    if (size_of(layer) <= room) {
+      hi = mid;
+      best = std::move(layer);
+    } else {
+      lo = mid + 1;
+    }
+  }
+  return best;
+}
+
+StatusOr<PointShareChoice> ChoosePointShare(const cv::Mat& image, bool gray, int64_t budget,
+                                            int64_t fixed, const dpp::CompressionOptions& model,
+                                            const dpp::CompressedImage& annealed,
+                                            const DppSteps& steps) {
+  const cv::Mat reference = EightBit(image);
+  const io::SsimReference ssim_of(reference);
+  PointShareChoice choice;
+  choice.points_ssim = ssim_of.Score(DecodedAs(annealed, gray, steps, reference.channels()));
+  const int n = static_cast<int>(annealed.points.size()) - 4;
+  const int64_t size =
+      static_cast<int64_t>(io::EncodePointImage(ToPointImage(annealed, gray, steps)).size());
+  const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+  std::vector<int> targets;
+  for (const double share : kPointShares) {
+    targets.push_back(PointsFor(0.985 * share * budget, fixed, per_point));
+  }
+  size_t i = 0;
+  double best_ssim = -2, best_share = 1;
+  dpp::CompressedImage best_set;
+  PARSIMONY_RETURN_IF_ERROR(
+      dpp::ResizePointSets(image, annealed, targets, model, [&](dpp::CompressedImage set) {
+        const double share = kPointShares[i++];
+        const int64_t bytes =
+            static_cast<int64_t>(io::EncodePointImage(ToPointImage(set, gray, steps)).size());
+        const cv::Mat base = DecodedAs(set, gray, steps, reference.channels());
+        const io::ResidualLayer layer = FitResidual(reference, base, budget - bytes);
+        const double ssim = ssim_of.Score(io::AddResidual(base, layer));
+        if (ssim > best_ssim) {
+          best_ssim = ssim;
+          best_share = share;
+          best_set = std::move(set);
+        }
+        return true;
+      }));
+  choice.layer_ssim = best_ssim;
+  choice.layer_share = best_share;
+  if (best_ssim > choice.points_ssim + kResidualMargin) {
+    choice.share = best_share;
+    choice.start = std::move(best_set);
+  }
+  return choice;
+}
+
 }  // namespace parsimony::scheduler

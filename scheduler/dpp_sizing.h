@@ -134,6 +134,57 @@ int PointsFor(double bytes, int64_t fixed, double per_point);
 // The four corners of `image`, the smallest .dpp file of it.
 io::PointImage CornersOnly(const cv::Mat& image);
 
+// What `dpp decompress` renders of `file` at `scale`: the points'
+// triangulation, then the residual layer if the file has one.
+cv::Mat RenderFile(const io::PointImage& file, double scale);
+
+// The chroma planes' step code over luma's (io::ResidualStep): twice the
+// step. Chroma then costs about a third of the layer, and 1.5 or 3 times
+// the step scored the same on Kodak (within 0.001 SSIM).
+constexpr int kChromaCodeOffset = 32;
+
+// The finest residual layer (io/dpp_residual.h) that takes `base` (the
+// points as decoded) toward `image` in at most `room` bytes of the file
+// (its length field included); empty when even the coarsest takes more.
+// Both 8-bit, the same size and channels.
+io::ResidualLayer FitResidual(const cv::Mat& image, const cv::Mat& base, int64_t room);
+
+// How much better (SSIM) a set with a residual layer must score than the set
+// alone for ChoosePointShare to take it. Judged after half the annealing,
+// 0 took the layer where it then lost by up to 0.008 (an emoji at 8 KB,
+// Kodak 09 at 2 KB: 0.0075 ahead before the second half); at 0.01 it kept
+// every gain above 0.002 of 32 emoji and Kodak runs.
+constexpr double kResidualMargin = 0.01;
+
+// The shares of the budget ChoosePointShare tries for the points, besides 1;
+// largest first, since shrinking a set is what ResizePointSets does fast
+// (growing back up from the smallest took five times longer on an emoji).
+// Kodak's best shares at 2-16 KB were 10-25 %, emoji's (when the layer
+// still lost) 40 %.
+constexpr double kPointShares[] = {0.35, 0.2, 0.1};
+
+// The share of `budget` that points should take, the rest going to a
+// residual layer, judged on `annealed` (the points annealed at the whole
+// budget, stored with `steps`): the set shrunk to each share, with the
+// finest residual that fills the rest, against `annealed` alone, by the
+// SSIM of what would be decoded. 1 (points only) unless a share beats it by
+// kResidualMargin; `start` is then that share's set, to anneal further.
+// `fixed`: the bytes of a file of the corners only. About 0.5 s on an emoji
+// at 4 KB, 0.7 s on a Kodak image at 16 KB (one core).
+struct PointShareChoice {
+  double share = 1;
+  models::dpp::CompressedImage start;
+  // What the choice saw: `annealed` alone, and the best share with a layer.
+  double points_ssim = 0;
+  double layer_ssim = 0;
+  double layer_share = 1;
+};
+StatusOr<PointShareChoice> ChoosePointShare(const cv::Mat& image, bool gray, int64_t budget,
+                                            int64_t fixed,
+                                            const models::dpp::CompressionOptions& model,
+                                            const models::dpp::CompressedImage& annealed,
+                                            const DppSteps& steps);
+
 }  // namespace parsimony::scheduler
 
 #endif  // PARSIMONY_SCHEDULER_DPP_SIZING_H_

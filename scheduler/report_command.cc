@@ -28,6 +28,7 @@
 #include "scheduler/batch.h"
 #include "scheduler/cli.h"
 #include "scheduler/dpp_command.h"
+#include "scheduler/dpp_sizing.h"
 #include "scheduler/flags.h"
 
 namespace parsimony::scheduler {
@@ -229,12 +230,16 @@ Picture DppPicture(const fs::path& path, int max_px) {
     p.problem = Html(in.status().message());
     return p;
   }
-  bool gray = true;
-  const models::dpp::CompressedImage points = FromPointImage(*in, &gray);
   const double scale = std::min(1.0, static_cast<double>(max_px) / std::max(in->width, in->height));
+  // A residual layer decodes at the stored size whatever the scale.
+  if (!in->residual.empty() &&
+      double(in->width) * in->height > double(io::ImageLoadOptions().max_pixels)) {
+    p.problem = Html(path.string() + ": too large to render with its residual layer");
+    return p;
+  }
   cv::Mat image;
   try {
-    image = models::dpp::RenderPoints(points, gray ? 1 : 3, scale);
+    image = RenderFile(*in, scale);
   } catch (const std::exception& e) {
     p.problem = Html(path.string() + ": cannot render: " + e.what());
     return p;

@@ -265,9 +265,9 @@ StatusOr<CompressedImage> CompressImageFrom(const cv::Mat& image, const Compress
 StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedImage& points,
                                          int target, const CompressionOptions& options);
 
-// ResizePointSet to each of `targets` (ascending) in turn, each grown from
-// the one before in one model, so that trying several sizes costs little
-// more than growing to the largest; `visit` gets each result and returns
+// ResizePointSet to each of `targets` (ascending or descending) in turn,
+// each grown (or shrunk) from the one before in one model, so that trying
+// several sizes costs little more than going to the farthest; `visit` gets each result and returns
 // false to stop there. Deterministic.
 Status ResizePointSets(const cv::Mat& image, const CompressedImage& points,
                        const std::vector<int>& targets, const CompressionOptions& options,

@@ -339,8 +339,10 @@ Status ResizePointSets(const cv::Mat& image, const CompressedImage& points,
   PARSIMONY_RETURN_IF_ERROR(options.Check());
   PARSIMONY_RETURN_IF_ERROR(CheckModelImage(image, "dpp compression", 2));
   PARSIMONY_RETURN_IF_ERROR(CheckCompressionOf(image, points, "ResizePointSet"));
-  if (targets.empty() || !std::is_sorted(targets.begin(), targets.end())) {
-    return InvalidArgument("ResizePointSets: give at least one target, in ascending order");
+  if (targets.empty() || (!std::is_sorted(targets.begin(), targets.end()) &&
+                          !std::is_sorted(targets.rbegin(), targets.rend()))) {
+    return InvalidArgument(
+        "ResizePointSets: give at least one target, in ascending or descending order");
   }
   CompressionOptions o = options;
   o.max_points = std::max(0, targets.back());

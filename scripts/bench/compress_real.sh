@@ -41,7 +41,13 @@ for class in $CLASSES; do
     name=$(basename "$src" .png)
     img=$OUT/img/$name.png
     $BIN check "$src" -o "$img" --color bgr --quiet
-    $PY $SHARED/tools/eval/compress_peers.py "$img" --bytes $BUDGETS --json > "$OUT/$name.peers.json"
+    # The peers' search is deterministic: a rerun into the same OUT (after a
+    # change to DPP only) reuses it; delete OUT/*.peers.json to redo it.
+    if [ ! -s "$OUT/$name.peers.json" ] || [ "$(cat "$OUT/$name.budgets" 2>/dev/null)" != "$BUDGETS" ]; then
+      $PY $SHARED/tools/eval/compress_peers.py "$img" --bytes $BUDGETS --json > "$OUT/$name.peers.json.tmp"
+      mv "$OUT/$name.peers.json.tmp" "$OUT/$name.peers.json"
+      echo "$BUDGETS" > "$OUT/$name.budgets"
+    fi
     $PY - "$OUT/$name.peers.json" "$class" "$name" >> "$ROWS" <<'PYEOF'
 import json, sys
 d = json.load(open(sys.argv[1]))

@@ -8,3 +8,4 @@ parsimony_add_test(NAME svg_render_test SOURCE svg_render_test.cc LABEL integrat
 parsimony_add_test(NAME constraints_test SOURCE constraints_test.cc LABEL unit LIBS parsimony::io)
 parsimony_add_test(NAME dpp_format_test SOURCE dpp_format_test.cc LABEL unit LIBS parsimony::io)
 parsimony_add_test(NAME image_metrics_test SOURCE image_metrics_test.cc LABEL unit LIBS parsimony::io)
+parsimony_add_test(NAME dpp_residual_test SOURCE dpp_residual_test.cc LABEL unit LIBS parsimony::io)

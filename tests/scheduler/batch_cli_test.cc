@@ -103,8 +103,8 @@ TEST(BatchCliTest, OutputsAreByteIdenticalForAnyJobsAndThreads) {
   WriteDrawings(dir, "in", 6);
   std::map<std::string, std::string> reference;
   int runs = 0;
-  for (const std::string& run : {"-j 1 --threads 1", "-j 2 --threads 2", "-j 3 --threads 2",
-                                 "-j 1 --threads 2"}) {
+  for (const std::string run : {"-j 1 --threads 1", "-j 2 --threads 2", "-j 3 --threads 2",
+                                "-j 1 --threads 2"}) {
     const std::string out = dir.File("out" + std::to_string(runs++));
     const Outcome o = RunParsimony("batch sketch " + dir.File("in") + " -o " + out +
                                    " --chains 2 --quiet " + run);
@@ -296,9 +296,11 @@ TEST(BatchCliTest, TimeLimitCutsARunAndWritesItsBestSoFar) {
   ASSERT_TRUE(report.contains("trace"));
   EXPECT_EQ(report["trace"]["x"], "proposals");
   EXPECT_GE(report["trace"]["points"].size(), 1u);
-  // Uncut, the trace spans the run: energies fall as proposals grow.
+  // Uncut, the trace spans the run: energies fall as proposals grow. Points
+  // only: where a residual layer takes part of the budget, the second half
+  // anneals a smaller set, whose energy starts higher (docs/dpp.md).
   const Outcome whole = RunParsimony("batch dpp compress " + dir.File("in") + " -o " +
-                                     dir.File("whole") + " --bytes 1K --quiet");
+                                     dir.File("whole") + " --bytes 1K --point-share 1 --quiet");
   ASSERT_EQ(whole.code, 0) << whole.err;
   const nlohmann::json points = nlohmann::json::parse(
       ReadAll(dir.File("whole/big.json")), nullptr, false)["trace"]["points"];

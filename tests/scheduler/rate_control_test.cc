@@ -90,6 +90,57 @@ TEST(RateControlTest, ASimpleImageSaysWhenItNeedsNoMore) {
   }
 }
 
+bool HasResidualLayer(const std::string& dpp) {
+  const std::string bytes = ReadAll(dpp);
+  return bytes.size() > 4 && bytes[4] == 3;  // format version 3 (io/dpp_format.h)
+}
+
+// A photograph's texture (here generated: gratings and fine noise on
+// surfaces) goes into a residual layer of DCT blocks where that scores
+// better than more points; a clipart keeps points only, and then the
+// file is the one --point-share 1 writes, byte for byte.
+TEST(RateControlTest, TextureTakesAResidualLayerWherePointsCannotHoldIt) {
+  io::TempDir dir;
+  const std::string photo = dir.File("photo.png");
+  cv::imwrite(photo, testing::TexturedScene(512, 384, 5));
+  const Coded mixed = Compress(dir, photo, "8K");
+  const Coded points = Compress(dir, photo, "8K", "--point-share 1");
+  std::printf("photo at 8K: SSIM %.4f with the layer chosen, %.4f points only\n", mixed.ssim,
+              points.ssim);
+  EXPECT_TRUE(HasResidualLayer(dir.File("out_8K.dpp")));
+  EXPECT_FALSE(HasResidualLayer(dir.File("out_8K__point_share_1.dpp")));
+  EXPECT_GE(mixed.ssim, points.ssim + 0.02);
+  EXPECT_LE(mixed.bytes, 8192);
+  EXPECT_GE(mixed.bytes, static_cast<long>(std::ceil(0.9 * 8192)));
+
+  // The decoder renders the layer at any scale.
+  const std::string half = dir.File("half.png");
+  const Outcome d =
+      RunParsimony("dpp decompress " + dir.File("out_8K.dpp") + " -o " + half + " --scale 0.5");
+  ASSERT_EQ(d.code, 0) << d.err;
+  const cv::Mat small = cv::imread(half);
+  EXPECT_EQ(small.size(), cv::Size(256, 192));
+  cv::Mat reference;
+  cv::resize(cv::imread(photo), reference, small.size(), 0, 0, cv::INTER_AREA);
+  EXPECT_GE(testing::Ssim(reference, small), mixed.ssim - 0.05);
+  // An SVG cannot hold the layer, and the user is told so.
+  const Outcome svg = RunParsimony("dpp decompress " + dir.File("out_8K.dpp") + " --svg " +
+                                   dir.File("mesh.svg") + " --quiet");
+  EXPECT_EQ(svg.code, 0) << svg.err;
+  EXPECT_NE(svg.err.find("not the file's residual layer"), std::string::npos) << svg.err;
+  EXPECT_EQ(Lines(svg.err), 1);
+
+  testing::ClipartSpec spec;
+  spec.size_px = 384;
+  const std::string clipart = dir.File("clipart.png");
+  cv::imwrite(clipart, testing::MakeClipart(spec, 4).image);
+  const Coded chosen = Compress(dir, clipart, "4K");
+  const std::string chosen_bytes = ReadAll(dir.File("out_4K.dpp"));
+  Compress(dir, clipart, "4K", "--point-share 1");
+  EXPECT_EQ(chosen_bytes, ReadAll(dir.File("out_4K__point_share_1.dpp")));
+  EXPECT_GE(chosen.ssim, 0.95);
+}
+
 // The colour step a sized file chooses for itself does at least as well as
 // any a user could pick: at 1 KB a coarse step buys points, at 8 KB a fine
 // one keeps colours; no one step is best for both (docs/BENCHMARKS.md).
