@@ -128,6 +128,34 @@ cv::Mat ReconstructPlane(const ResidualPlane& plane, int step) {
   return padded(cv::Rect(0, 0, plane.width, plane.height)).clone();
 }
 
+// Smooths a reconstructed plane across its block borders: coarse steps
+// leave jumps there that are not in the image (the points carry the image's
+// edges). Each border pair p0 | q0 moves toward (p1 + 2 p0 + q0) / 4 and
+// (p0 + 2 q0 + q1) / 4 by step / 32, at most all the way: fine steps keep
+// the texture that crosses borders.
+// On Kodak 02, 07, 09 and 12 at 2, 4 and 16 KB: SSIM +0.002 to +0.03 (at
+// 4 KB +0.005 to +0.030); a fixed full weight lost up to 0.004 at 16 KB,
+// moving p1 and q1 too changed nothing.
+void Deblock(cv::Mat& plane, double step) {
+  const float w = static_cast<float>(std::min(step / 32, 1.0));
+  const auto filter = [w](float p1, float& p0, float& q0, float q1) {
+    const float a = (p1 + 2 * p0 + q0) / 4, b = (p0 + 2 * q0 + q1) / 4;
+    p0 += w * (a - p0);
+    q0 += w * (b - q0);
+  };
+  for (int y = 0; y < plane.rows; ++y) {
+    float* r = plane.ptr<float>(y);
+    for (int x = 8; x + 1 < plane.cols; x += 8) filter(r[x - 2], r[x - 1], r[x], r[x + 1]);
+  }
+  for (int y = 8; y + 1 < plane.rows; y += 8) {
+    const float* p1 = plane.ptr<float>(y - 2);
+    float* p0 = plane.ptr<float>(y - 1);
+    float* q0 = plane.ptr<float>(y);
+    const float* q1 = plane.ptr<float>(y + 1);
+    for (int x = 0; x < plane.cols; ++x) filter(p1[x], p0[x], q0[x], q1[x]);
+  }
+}
+
 cv::Size ChromaSize(int width, int height) { return {(width + 1) / 2, (height + 1) / 2}; }
 
 // The contexts of one kind of plane (luma, or the two chroma planes).
@@ -276,6 +304,7 @@ cv::Mat AddResidual(const cv::Mat& base, const ResidualLayer& layer) {
   std::vector<cv::Mat> planes;
   for (size_t p = 0; p < layer.planes.size(); ++p) {
     cv::Mat plane = ReconstructPlane(layer.planes[p], p == 0 ? layer.luma_code : layer.chroma_code);
+    Deblock(plane, ResidualStep(p == 0 ? layer.luma_code : layer.chroma_code));
     if (plane.size() != cv::Size(width, height)) {
       cv::resize(plane, plane, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
     }

@@ -15,8 +15,10 @@
 // plane is cut into 8 x 8 blocks (the last ones padded by repeating the edge);
 // coefficient (u, v) of a block's orthonormal DCT-II is quantized with the
 // step q (1 + kResidualFrequencySlope (u + v)), q the plane's step (below), and
-// decodes to index x step. Coefficients are coded in zigzag order up to the
-// block's last nonzero one (see dpp_residual.cc for the contexts).
+// decodes to index x step; the decoder then smooths each plane across block
+// borders (by more at coarser steps; dpp_residual.cc, Deblock). Coefficients
+// are coded in zigzag order up to the block's last nonzero one (see
+// dpp_residual.cc for the contexts).
 #ifndef PARSIMONY_IO_DPP_RESIDUAL_H_
 #define PARSIMONY_IO_DPP_RESIDUAL_H_
 
