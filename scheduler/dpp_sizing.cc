@@ -5,6 +5,8 @@
 #include <memory>
 #include <utility>
 
+#include <opencv2/imgproc.hpp>
+
 #include "io/image_metrics.h"
 #include "scheduler/dpp_command.h"
 #include "scheduler/dpp_tiled.h"
@@ -82,8 +84,17 @@ cv::Mat EightBit(const cv::Mat& image) {
 cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const DppSteps& steps,
                   int channels) {
   bool file_gray = gray;
-  return dpp::RenderPoints(FromPointImage(ToPointImage(points, gray, steps), &file_gray),
-                           channels, 1.0);
+  const dpp::CompressedImage decoded =
+      FromPointImage(ToPointImage(points, gray, steps), &file_gray);
+  // Points that are all gray decode to one channel (FromPointImage), as
+  // `dpp decompress` renders them; a colour image of gray content (a black
+  // and white emoji) is compared in colour. Rendered straight into three
+  // channels they came out blue (SSIM 0.31 for 0.96).
+  cv::Mat out = dpp::RenderPoints(decoded, file_gray ? 1 : channels, 1.0);
+  if (out.channels() != channels) {
+    cv::cvtColor(out, out, channels == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
+  }
+  return out;
 }
 
 double AutoPositionStep(const cv::Mat& image, int max_points) {
@@ -243,8 +254,9 @@ Status FitToBudget(const cv::Mat& image, bool gray, int64_t budget, int64_t fixe
 cv::Mat RenderFile(const io::PointImage& file, double scale) {
   bool gray = true;
   const dpp::CompressedImage points = FromPointImage(file, &gray);
-  const int channels = gray && file.residual.planes.size() <= 1 ? 1 : 3;
-  return io::AddResidual(dpp::RenderPoints(points, channels, scale), file.residual);
+  // Gray points render to one channel (FromPointImage keeps one); a colour
+  // layer over them comes back in colour (AddResidual).
+  return io::AddResidual(dpp::RenderPoints(points, gray ? 1 : 3, scale), file.residual);
 }
 
 io::ResidualLayer FitResidual(const cv::Mat& image, const cv::Mat& base, int64_t room) {

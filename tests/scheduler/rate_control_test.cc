@@ -139,6 +139,22 @@ TEST(RateControlTest, TextureTakesAResidualLayerWherePointsCannotHoldIt) {
   Compress(dir, clipart, "4K", "--point-share 1");
   EXPECT_EQ(chosen_bytes, ReadAll(dir.File("out_4K__point_share_1.dpp")));
   EXPECT_GE(chosen.ssim, 0.95);
+
+  // Black on white stored in colour: gray points, compared in colour (they
+  // once rendered blue in the choice, which then took a layer: SSIM 0.88
+  // on a gray emoji that points alone code at 0.96).
+  cv::Mat ink(384, 384, CV_8UC3, cv::Scalar(255, 255, 255));
+  cv::circle(ink, {150, 170}, 90, cv::Scalar(20, 20, 20), 9, cv::LINE_AA);
+  cv::line(ink, {40, 330}, {350, 60}, cv::Scalar(60, 60, 60), 5, cv::LINE_AA);
+  cv::rectangle(ink, {230, 230}, {340, 340}, cv::Scalar(120, 120, 120), -1);
+  const std::string drawing = dir.File("ink.png");
+  cv::imwrite(drawing, ink);
+  const Coded gray_chosen = Compress(dir, drawing, "2K");
+  const Coded gray_points = Compress(dir, drawing, "2K", "--point-share 1");
+  std::printf("gray content at 2K: SSIM %.4f chosen, %.4f points only\n", gray_chosen.ssim,
+              gray_points.ssim);
+  EXPECT_GE(gray_chosen.ssim, gray_points.ssim - 0.005);
+  EXPECT_GE(gray_chosen.ssim, 0.9);
 }
 
 // The colour step a sized file chooses for itself does at least as well as
