@@ -139,8 +139,9 @@ io::PointImage CornersOnly(const cv::Mat& image);
 cv::Mat RenderFile(const io::PointImage& file, double scale);
 
 // The chroma planes' step code over luma's (io::ResidualStep): twice the
-// step. Chroma then costs about a third of the layer, and 1.5 or 3 times
-// the step scored the same on Kodak (within 0.001 SSIM).
+// step. Chroma then costs about a third of the layer; 1.5 or 3 times the
+// step scored within 0.001 SSIM of it on three Kodak images (a Python
+// model of the layer with ideal entropy coding).
 constexpr int kChromaCodeOffset = 32;
 
 // The finest residual layer (io/dpp_residual.h) that takes `base` (the
@@ -150,10 +151,11 @@ constexpr int kChromaCodeOffset = 32;
 io::ResidualLayer FitResidual(const cv::Mat& image, const cv::Mat& base, int64_t room);
 
 // How much better (SSIM) a set with a residual layer must score than the set
-// alone for ChoosePointShare to take it. Judged after half the annealing,
-// 0 took the layer where it then lost by up to 0.008 (an emoji at 8 KB,
-// Kodak 09 at 2 KB: 0.0075 ahead before the second half); at 0.01 it kept
-// every gain above 0.002 of 32 emoji and Kodak runs.
+// alone for ChoosePointShare to take it. At 0 the layer was taken where it
+// then lost by up to 0.008 (an emoji at 8 KB, Kodak 09 at 2 KB, each about
+// 0.0075 ahead when judged); at 0.01, over 42 runs (6 emoji at 1-8 KB,
+// 6 Kodak images at 1-16 KB), every emoji kept points only and the worst
+// wrong choice cost 0.0004.
 constexpr double kResidualMargin = 0.01;
 
 // The shares of the budget ChoosePointShare tries for the points, besides 1;
