@@ -131,7 +131,8 @@ std::string internal::EncodePointImage(const PointImage& image, int version) {
   const Status valid = internal::CheckPointImage(image);
   CHECK(valid.ok()) << "EncodePointImage: " << valid.message();
   CHECK(version == 3 || (version == 2 && image.residual.empty()) ||
-        (version == 1 && image.residual.empty() && image.colour_step == 1 && image.positions_per_px == 4))
+        (version == 1 && image.residual.empty() && image.colour_step == 1 &&
+         image.positions_per_px == 4))
       << "EncodePointImage: version " << version << " cannot hold colour step "
       << image.colour_step << " and " << image.positions_per_px << " positions per px";
   const int g = image.positions_per_px;

@@ -111,6 +111,8 @@ ResidualPlane QuantizePlane(const ResidualTransform::Plane& plane, int step) {
 cv::Mat ReconstructPlane(const ResidualPlane& plane, int step) {
   cv::Mat padded(plane.BlocksY() * 8, plane.BlocksX() * 8, CV_32F, cv::Scalar(0));
   const std::array<int, 64>& zz = ZigZag();
+  std::array<double, 64> steps;  // by scan position
+  for (int i = 0; i < 64; ++i) steps[i] = StepOf(step, zz[i]);
   cv::Mat block(8, 8, CV_32F);
   for (int by = 0; by < plane.BlocksY(); ++by) {
     for (int bx = 0; bx < plane.BlocksX(); ++bx) {
@@ -118,9 +120,9 @@ cv::Mat ReconstructPlane(const ResidualPlane& plane, int step) {
       if (plane.start[b] == plane.start[b + 1]) continue;
       block.setTo(0);
       for (uint32_t j = plane.start[b]; j < plane.start[b + 1]; ++j) {
-        const int natural = zz[j - plane.start[b]];
-        block.at<float>(natural / 8, natural % 8) =
-            static_cast<float>(plane.coefficients[j] * StepOf(step, natural));
+        const int i = static_cast<int>(j - plane.start[b]);
+        block.at<float>(zz[i] / 8, zz[i] % 8) =
+            static_cast<float>(plane.coefficients[j] * steps[i]);
       }
       cv::idct(block, padded(cv::Rect(8 * bx, 8 * by, 8, 8)));
     }
@@ -172,14 +174,15 @@ struct PlaneModels {
 };
 
 // Codes (or decodes into) `plane`, whose width and height are set; written
-// once for both directions as io/point_model.h's CodePoints is.
-template <typename Coder>
-void CodePlane(Coder& coder, PlaneModels& m, ResidualPlane& plane) {
+// once for both directions as io/point_model.h's CodePoints is. `Plane` is
+// const ResidualPlane when encoding.
+template <typename Coder, typename Plane>
+void CodePlane(Coder& coder, PlaneModels& m, Plane& plane) {
   const int bx_count = plane.BlocksX();
   // The previous and the current row of blocks, dense, in scan order.
   std::vector<std::array<int16_t, 64>> above(bx_count), row(bx_count);
   std::vector<uint8_t> above_nonempty(bx_count, 0), row_nonempty(bx_count, 0);
-  if (Coder::kDecoding) plane.start.assign(1, 0);
+  if constexpr (Coder::kDecoding) plane.start.assign(1, 0);
   for (int by = 0; by < plane.BlocksY(); ++by) {
     for (int bx = 0; bx < bx_count; ++bx) {
       if constexpr (Coder::kDecoding) {
@@ -189,13 +192,14 @@ void CodePlane(Coder& coder, PlaneModels& m, ResidualPlane& plane) {
       std::array<int16_t, 64>& scan = row[bx];
       scan.fill(0);
       int end = 0;
-      if (!Coder::kDecoding) {
+      if constexpr (!Coder::kDecoding) {
         end = static_cast<int>(plane.start[b + 1] - plane.start[b]);
         std::copy(plane.coefficients.begin() + plane.start[b],
                   plane.coefficients.begin() + plane.start[b + 1], scan.begin());
       }
       const bool has_left = bx > 0, has_up = by > 0;
-      const int block_context = (has_left && row_nonempty[bx - 1]) + (has_up && above_nonempty[bx]);
+      const int block_context =
+          (has_left && row_nonempty[bx - 1]) + (has_up && above_nonempty[bx]);
       const int nonempty = coder.Bit(m.nonempty[block_context], end > 0 ? 1 : 0);
       row_nonempty[bx] = static_cast<uint8_t>(nonempty);
       if (nonempty) {
@@ -217,20 +221,22 @@ void CodePlane(Coder& coder, PlaneModels& m, ResidualPlane& plane) {
                       coder, static_cast<uint32_t>(std::abs(value) - 1)));
           scan[i] = static_cast<int16_t>(negative ? -magnitude : magnitude);
         }
-        if (Coder::kDecoding) {
+        if constexpr (Coder::kDecoding) {
           plane.coefficients.insert(plane.coefficients.end(), scan.begin(),
                                     scan.begin() + last + 1);
         }
       }
-      if (Coder::kDecoding) plane.start.push_back(static_cast<uint32_t>(plane.coefficients.size()));
+      if constexpr (Coder::kDecoding) {
+        plane.start.push_back(static_cast<uint32_t>(plane.coefficients.size()));
+      }
     }
     std::swap(above, row);
     std::swap(above_nonempty, row_nonempty);
   }
 }
 
-template <typename Coder>
-void CodePlanes(Coder& coder, ResidualLayer& layer) {
+template <typename Coder, typename Layer>
+void CodePlanes(Coder& coder, Layer& layer) {
   PlaneModels luma, chroma;
   for (size_t p = 0; p < layer.planes.size(); ++p) {
     CodePlane(coder, p == 0 ? luma : chroma, layer.planes[p]);
@@ -303,8 +309,9 @@ cv::Mat AddResidual(const cv::Mat& base, const ResidualLayer& layer) {
   const int width = layer.planes[0].width, height = layer.planes[0].height;
   std::vector<cv::Mat> planes;
   for (size_t p = 0; p < layer.planes.size(); ++p) {
-    cv::Mat plane = ReconstructPlane(layer.planes[p], p == 0 ? layer.luma_code : layer.chroma_code);
-    Deblock(plane, ResidualStep(p == 0 ? layer.luma_code : layer.chroma_code));
+    const int code = p == 0 ? layer.luma_code : layer.chroma_code;
+    cv::Mat plane = ReconstructPlane(layer.planes[p], code);
+    Deblock(plane, ResidualStep(code));
     if (plane.size() != cv::Size(width, height)) {
       cv::resize(plane, plane, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
     }
@@ -331,7 +338,8 @@ cv::Mat AddResidual(const cv::Mat& base, const ResidualLayer& layer) {
     const cv::Vec3b* in = colour.ptr<cv::Vec3b>(y);
     cv::Vec3b* o = out.ptr<cv::Vec3b>(y);
     for (int x = 0; x < out.cols; ++x) {
-      const cv::Vec3f d = chroma ? ToBgr(luma[x], cb[x], cr[x]) : cv::Vec3f(luma[x], luma[x], luma[x]);
+      const cv::Vec3f d =
+          chroma ? ToBgr(luma[x], cb[x], cr[x]) : cv::Vec3f(luma[x], luma[x], luma[x]);
       for (int k = 0; k < 3; ++k) o[x][k] = cv::saturate_cast<uint8_t>(in[x][k] + d[k]);
     }
   }
@@ -347,8 +355,7 @@ std::string EncodeResidual(const ResidualLayer& layer) {
   out.push_back(static_cast<char>(layer.chroma_code));
   out.push_back(static_cast<char>(layer.planes.size()));
   RangeEncoder encoder;
-  ResidualLayer copy = layer;  // CodePlane's signature serves both directions
-  CodePlanes(encoder, copy);
+  CodePlanes(encoder, layer);
   return out + encoder.Finish();
 }
 
@@ -362,17 +369,18 @@ std::string DecodeResidual(const uint8_t* data, size_t size, int width, int heig
     return "the residual layer has " + std::to_string(count) + " planes, not 1 or 3";
   }
   layer->planes = EmptyPlanes(width, height, count);
-  // Each block costs at least one coded decision, at least 0.0113 bits
-  // (range_coder.h's clamp): a payload of n bytes holds at most ~708 n.
+  // Each block costs at least one coded decision.
   uint64_t blocks = 0;
   for (const ResidualPlane& p : layer->planes) blocks += uint64_t(p.BlocksX()) * p.BlocksY();
-  if (blocks > 708 * uint64_t{size}) {
+  if (blocks > internal::kMaxDecisionsPerByte * uint64_t{size}) {
     return "the residual layer is too short for the image's " + std::to_string(blocks) +
            " blocks";
   }
   RangeDecoder decoder(data + 3, size - 3);
   CodePlanes(decoder, *layer);
-  if (decoder.failed()) return std::string("the residual layer is corrupt (") + decoder.error() + ")";
+  if (decoder.failed()) {
+    return std::string("the residual layer is corrupt (") + decoder.error() + ")";
+  }
   if (!decoder.EndedCleanly()) return "the residual layer does not end where its length says";
   return "";
 }

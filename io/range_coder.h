@@ -29,6 +29,10 @@ constexpr uint32_t kProbOne = 1u << kProbBits;
 // size can make the decoder allocate. It costs under 0.1% in size.
 constexpr uint32_t kProbMin = 512;
 constexpr uint32_t kProbMax = kProbOne - kProbMin;
+// So every decision costs at least -log2(1 - 2^-7) = 0.0113 bits, and a
+// payload that ends cleanly holds at most 8 / 0.0113 decisions a byte: what
+// a decoder checks a claimed count against before it allocates.
+constexpr uint64_t kMaxDecisionsPerByte = 708;
 constexpr uint32_t kTopValue = 1u << 24;
 // Adaptation slows from 1/2 to 1/2^kMaxShift as a context sees more bits:
 // roughly the Krichevsky-Trofimov estimate while a context is young (most are,

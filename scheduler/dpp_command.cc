@@ -159,10 +159,11 @@ class DppCompressCommand final : public Command {
     // The bytes of the points; a residual layer fills the rest of the budget.
     // Unless --point-share says, the points take it all until
     // ChoosePointShare (below) has seen them annealed.
+    const auto share_of_budget = [&](double share) {
+      return std::max(smallest, static_cast<int64_t>(std::floor(budget * share)));
+    };
     int64_t point_budget =
-        budget > 0 && !tiled && point_share_ > 0
-            ? std::max(smallest, static_cast<int64_t>(std::floor(budget * point_share_)))
-            : budget;
+        budget > 0 && !tiled && point_share_ > 0 ? share_of_budget(point_share_) : budget;
     if (budget > 0) {
       // Tiles run at this count; a whole image places this many points
       // greedily to measure their bytes (below), the count it was tuned at.
@@ -194,7 +195,9 @@ class DppCompressCommand final : public Command {
     const bool choose_step = ChoosesColourStep(point_budget);
     int64_t second_proposals = 0;
     StatusOr<dpp::CompressedImage> points = [&]() -> StatusOr<dpp::CompressedImage> {
-      if (point_budget <= 0) return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
+      if (point_budget <= 0) {
+        return dpp::CompressImage(image->pixels, o, executor, callback, &summary);
+      }
       // The point count from the bytes per point of the greedy start, so
       // that the chain anneals about the points the file will hold: grown
       // afterwards, points are placed greedily, not annealed (a start from
@@ -210,7 +213,8 @@ class DppCompressCommand final : public Command {
       const int64_t size = static_cast<int64_t>(
           io::EncodePointImage(ToPointImage(*start, gray, steps)).size());
       const double per_point = n > 0 ? std::max(0.5, double(size - smallest) / n) : kStartBytesPerPoint;
-      o.model.max_points = PointsFor(0.985 * point_budget, smallest, kAnnealedBytesPerGreedy * per_point);
+      o.model.max_points =
+          PointsFor(0.985 * point_budget, smallest, kAnnealedBytesPerGreedy * per_point);
       if (!flags_->WasSet("proposals")) {
         o.proposals = DefaultProposals(o.model.max_points);
       }
@@ -248,7 +252,7 @@ class DppCompressCommand final : public Command {
                         {"best_layer_point_share", share->layer_share},
                         {"point_share", share->share}};
         if (share->share < 1) {
-          point_budget = std::max(smallest, static_cast<int64_t>(share->share * budget));
+          point_budget = share_of_budget(share->share);
           points = std::move(share->start);
           steps = StepsFor(image->pixels, *points, o.model, sized, colour_step_);
         }

@@ -91,9 +91,7 @@ cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const DppSteps&
   // and white emoji) is compared in colour. Rendered straight into three
   // channels they came out blue (SSIM 0.31 for 0.96).
   cv::Mat out = dpp::RenderPoints(decoded, file_gray ? 1 : channels, 1.0);
-  if (out.channels() != channels) {
-    cv::cvtColor(out, out, channels == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_GRAY2BGR);
-  }
+  if (out.channels() != channels) cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
   return out;
 }
 

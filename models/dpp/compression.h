@@ -267,8 +267,8 @@ StatusOr<CompressedImage> ResizePointSet(const cv::Mat& image, const CompressedI
 
 // ResizePointSet to each of `targets` (ascending or descending) in turn,
 // each grown (or shrunk) from the one before in one model, so that trying
-// several sizes costs little more than going to the farthest; `visit` gets each result and returns
-// false to stop there. Deterministic.
+// several sizes costs little more than going to the farthest; `visit` gets
+// each result and returns false to stop there. Deterministic.
 Status ResizePointSets(const cv::Mat& image, const CompressedImage& points,
                        const std::vector<int>& targets, const CompressionOptions& options,
                        const std::function<bool(CompressedImage)>& visit);

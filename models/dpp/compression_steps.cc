@@ -345,7 +345,7 @@ Status ResizePointSets(const cv::Mat& image, const CompressedImage& points,
         "ResizePointSets: give at least one target, in ascending or descending order");
   }
   CompressionOptions o = options;
-  o.max_points = std::max(0, targets.back());
+  o.max_points = std::max(0, *std::max_element(targets.begin(), targets.end()));
   auto problem = std::make_shared<CompressionProblem>(image, o);
   CompressionModel model(problem);
   model.Restore({points.points, points.colors});
