@@ -101,8 +101,8 @@ class DppCompressCommand final : public Command {
                     "with --bytes, the share of the file the points take; the rest holds a "
                     "residual layer of DCT blocks for texture (io/dpp_residual.h). 1 stores "
                     "points only, which `dpp decompress --svg` shows in full (default: chosen "
-                    "by SSIM after half the annealing; points only for images in tiles, and "
-                    "with --colour-step)",
+                    "by SSIM after half the annealing, for tiles after their first run; points "
+                    "only with --colour-step)",
                     Bounds::OpenClosed(0, 1).Or(-1, "auto"));
     flags.AddInt("tile", &tiles_.tile_px,
                  "images wider or taller than this (px) are compressed in tiles of about this "
@@ -162,12 +162,11 @@ class DppCompressCommand final : public Command {
     const auto share_of_budget = [&](double share) {
       return std::max(smallest, static_cast<int64_t>(std::floor(budget * share)));
     };
-    int64_t point_budget =
-        budget > 0 && !tiled && point_share_ > 0 ? share_of_budget(point_share_) : budget;
+    int64_t point_budget = budget > 0 && point_share_ > 0 ? share_of_budget(point_share_) : budget;
     if (budget > 0) {
       // Tiles run at this count; a whole image places this many points
       // greedily to measure their bytes (below), the count it was tuned at.
-      o.model.max_points = tiled ? PointsFor(0.985 * budget, smallest, kStartBytesPerPoint)
+      o.model.max_points = tiled ? PointsFor(0.985 * point_budget, smallest, kStartBytesPerPoint)
                                  : PointsFor(0.95 * point_budget, smallest, kGreedyBytesPerPoint);
       if (!flags_->WasSet("proposals")) {
         o.proposals = DefaultProposals(o.model.max_points);
@@ -182,14 +181,9 @@ class DppCompressCommand final : public Command {
     RunSummary summary;
     TemperingCallback callback = ctx.monitor->Callback("dpp compress: " + ctx.input);
     if (tiled) {
-      if (point_share_ > 0 && point_share_ < 1) {
-        std::fprintf(stderr,
-                     "parsimony: warning: %s: images in tiles store points only; --point-share "
-                     "is ignored (raise --tile above the image's size for a residual layer)\n",
-                     ctx.input.c_str());
-      }
       ctx.progress->Update("dpp compress: " + ctx.input + " in tiles");
-      return RunTiled(ctx, image->pixels, gray, budget, smallest, sized, o, executor);
+      return RunTiled(ctx, image->pixels, gray, budget, point_budget, smallest, sized, o,
+                      executor);
     }
     // From the annealed points (ChooseColourStep).
     const bool choose_step = ChoosesColourStep(point_budget);
@@ -326,9 +320,12 @@ class DppCompressCommand final : public Command {
   // Tiles (scheduler/dpp_tiled.h). A byte budget is met by rerunning with
   // the total point count corrected from the measured size (at most three
   // runs): resizing the merged set would need the whole image's statistics
-  // in memory, which is what tiles avoid.
+  // in memory, which is what tiles avoid. The points take `point_budget` of
+  // it (all of it unless --point-share or the tiles' ChoosePointShareTiled
+  // say less); a residual layer for the whole image fills the rest.
   StatusOr<nlohmann::json> RunTiled(const JobContext& ctx, const cv::Mat& image, bool gray,
-                                    int64_t budget, int64_t fixed, bool sized,
+                                    int64_t budget, int64_t point_budget, int64_t fixed,
+                                    bool sized,
                                     const dpp::CompressRunOptions& o,
                                     ParallelExecutor& executor) const {
     TiledCompressionOptions t;
@@ -352,17 +349,33 @@ class DppCompressCommand final : public Command {
     std::string best_bytes;
     dpp::CompressedImage first_run;  // what reruns start from (t.start)
     const bool choose_step = ChoosesColourStep(budget);
+    nlohmann::json share_choice;
     for (; runs < 3; ++runs) {
       StatusOr<dpp::CompressedImage> points = CompressTiled(image, t, executor);
       if (!points.ok()) return points.status();
       if (runs == 0) {
         steps = StepsFor(image, *points, o.model, sized, colour_step_);
         if (choose_step) {
+          if (point_share_ < 0) {
+            // As for a whole image, judged on the points annealed at the
+            // whole budget.
+            StatusOr<PointShareChoice> share = ChoosePointShareTiled(
+                image, gray, budget, fixed, o.model, *points, steps, tiles_, executor);
+            if (!share.ok()) return share.status();
+            share_choice = {{"points_only_ssim", share->points_ssim},
+                            {"best_layer_ssim", share->layer_ssim},
+                            {"best_layer_point_share", share->layer_share},
+                            {"point_share", share->share},
+                            {"judged_in", "tiles"}};
+            if (share->share < 1) {
+              point_budget = std::max(fixed, static_cast<int64_t>(std::floor(budget * share->share)));
+            }
+          }
           // The step chosen as for a whole image (ChooseColourStep), then
           // the tiles rerun at the count it affords, so that every point is
           // annealed; that run replaces this one.
           StatusOr<std::pair<DppSteps, int>> chosen = ChooseColourStepTiled(
-              image, gray, budget, fixed, o.model, *points, steps, tiles_, executor);
+              image, gray, point_budget, fixed, o.model, *points, steps, tiles_, executor);
           if (!chosen.ok()) return chosen.status();
           steps = chosen->first;
           first_run = std::move(points).value();
@@ -376,16 +389,17 @@ class DppCompressCommand final : public Command {
       out = ToPointImage(*points, gray, steps);
       bytes = io::EncodePointImage(out);
       const int64_t size = static_cast<int64_t>(bytes.size());
-      if (budget > 0 && size <= budget && size > static_cast<int64_t>(best_bytes.size())) {
+      if (budget > 0 && size <= point_budget &&
+          size > static_cast<int64_t>(best_bytes.size())) {
         best_out = out;
         best_bytes = bytes;
       }
       // The window, [0.97, 1] of the budget while reruns are left (bytes
       // left unused are quality given away), [0.9, 1] at the last.
       const double low = runs < 2 ? 0.97 : 0.9;
-      if (budget <= 0 || (size <= budget && size >= std::ceil(low * budget))) break;
+      if (budget <= 0 || (size <= point_budget && size >= std::ceil(low * point_budget))) break;
       if (ctx.monitor->cut() || runs == 2) break;  // the last run, or past --time-limit
-      const double target = 0.985 * budget;
+      const double target = 0.985 * point_budget;
       const int64_t asked = t.total_points;
       double next = asked * (target - fixed) / std::max<double>(1, size - fixed);
       if (last_size >= 0 && size != last_size && asked != last_asked) {
@@ -395,7 +409,7 @@ class DppCompressCommand final : public Command {
       // no point that pays), or more points asked for gave no more bytes:
       // the image needs no more.
       const int64_t kept = static_cast<int64_t>(out.points.size()) - 4;
-      if (size < budget && (kept < 0.9 * asked ||
+      if (size < point_budget && (kept < 0.9 * asked ||
                             (last_size >= 0 && asked > last_asked && size <= last_size))) {
         break;
       }
@@ -409,14 +423,28 @@ class DppCompressCommand final : public Command {
       out = std::move(best_out);
       bytes = std::move(best_bytes);
     }
-    if (budget > 0 && static_cast<int64_t>(bytes.size()) > budget && ctx.monitor->cut()) {
+    if (budget > 0 && static_cast<int64_t>(bytes.size()) > point_budget && ctx.monitor->cut()) {
       return ResourceExhausted("stopped at --time-limit with " + std::to_string(bytes.size()) +
-                               " bytes, more than --bytes " + std::to_string(budget) +
-                               ": give it more time");
+                               " bytes of points, more than their " +
+                               std::to_string(point_budget) + " of --bytes " +
+                               std::to_string(budget) + ": give it more time");
     }
-    if (budget > 0 && static_cast<int64_t>(bytes.size()) > budget) {
-      return Internal("the tiled file has " + std::to_string(bytes.size()) + " bytes, more than "
-                      "--bytes " + std::to_string(budget) + " after 3 runs; give a larger --bytes");
+    if (budget > 0 && static_cast<int64_t>(bytes.size()) > point_budget) {
+      return Internal("the tiled file has " + std::to_string(bytes.size()) + " bytes of points, "
+                      "more than their " + std::to_string(point_budget) + " of --bytes " +
+                      std::to_string(budget) + " after 3 runs; give a larger --bytes");
+    }
+    if (budget > 0 && point_budget < budget) {
+      // One layer for the whole image: its pixels as 8 bits and the
+      // decoded points, two byte images, are what the layer needs in memory
+      // besides its own coefficients.
+      const cv::Mat reference = EightBit(image);
+      cv::Mat base = RenderFile(out, 1.0);
+      if (base.channels() != reference.channels()) {
+        cv::cvtColor(base, base, cv::COLOR_GRAY2BGR);  // gray points of a colour image
+      }
+      out.residual = FitResidual(reference, base, budget - static_cast<int64_t>(bytes.size()));
+      bytes = io::EncodePointImage(out);
     }
     if (budget > 0 && static_cast<double>(bytes.size()) < 0.9 * budget && !ctx.monitor->cut()) {
       std::fprintf(stderr,
@@ -438,6 +466,18 @@ class DppCompressCommand final : public Command {
     // a channel, over a gigabyte for a 12 MP image, and tiles exist so that
     // such images fit in memory.
     if (budget > 0) result["budget_bytes"] = budget;
+    if (!out.residual.empty()) {
+      const size_t residual = io::internal::EncodeResidual(out.residual).size();
+      result["residual"] = {{"bytes", residual},
+                            {"point_share", double(point_budget) / budget},
+                            {"luma_step", io::ResidualStep(out.residual.luma_code)},
+                            {"chroma_step", io::ResidualStep(out.residual.chroma_code)}};
+      result["brief"] = ctx.input + ": " + std::to_string(out.points.size()) +
+                        " points and a " + std::to_string(residual) + "-byte residual layer, " +
+                        std::to_string(bytes.size()) + " bytes, " + std::to_string(tiles) +
+                        " tiles";
+    }
+    if (!share_choice.is_null()) result["point_share_choice"] = share_choice;
     return result;
   }
 

@@ -330,4 +330,50 @@ StatusOr<PointShareChoice> ChoosePointShare(const cv::Mat& image, bool gray, int
   return choice;
 }
 
+StatusOr<PointShareChoice> ChoosePointShareTiled(const cv::Mat& image, bool gray,
+                                                 int64_t budget, int64_t fixed,
+                                                 const dpp::CompressionOptions& model,
+                                                 const dpp::CompressedImage& annealed,
+                                                 const DppSteps& steps, const TileOptions& tiles,
+                                                 ParallelExecutor& executor) {
+  const int n = static_cast<int>(annealed.points.size()) - 4;
+  const int64_t size =
+      static_cast<int64_t>(io::EncodePointImage(ToPointImage(annealed, gray, steps)).size());
+  const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+  // The first total is the set as it is (points only), then each share's.
+  std::vector<int> totals{std::max(0, n)};
+  // The layer's bytes a pixel at each total.
+  std::vector<double> layer_per_px{0};
+  const double pixels = static_cast<double>(image.cols) * image.rows;
+  for (const double share : kPointShares) {
+    totals.push_back(PointsFor(0.985 * share * budget, fixed, per_point));
+    layer_per_px.push_back(
+        std::max(0.0, budget - (fixed + totals.back() * per_point)) / pixels);
+  }
+  StatusOr<std::vector<double>> scores = ScoreResizedTiles(
+      image, annealed, totals, tiles, model, executor,
+      [&](const cv::Mat& tile) -> TileScore {
+        auto reference = std::make_shared<cv::Mat>(EightBit(tile));
+        auto ssim_of = std::make_shared<io::SsimReference>(*reference);
+        return [&, reference, ssim_of](const dpp::CompressedImage& set, size_t i) {
+          const cv::Mat base = DecodedAs(set, gray, steps, reference->channels());
+          if (i == 0) return ssim_of->Score(base);
+          const auto room = static_cast<int64_t>(layer_per_px[i] * reference->total());
+          return ssim_of->Score(io::AddResidual(base, FitResidual(*reference, base, room)));
+        };
+      });
+  if (!scores.ok()) return scores.status();
+  PointShareChoice choice;
+  choice.points_ssim = (*scores)[0];
+  choice.layer_ssim = -2;
+  for (size_t i = 1; i < scores->size(); ++i) {
+    if ((*scores)[i] > choice.layer_ssim) {
+      choice.layer_ssim = (*scores)[i];
+      choice.layer_share = kPointShares[i - 1];
+    }
+  }
+  if (choice.layer_ssim > choice.points_ssim + kResidualMargin) choice.share = choice.layer_share;
+  return choice;
+}
+
 }  // namespace parsimony::scheduler

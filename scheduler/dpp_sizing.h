@@ -187,6 +187,21 @@ StatusOr<PointShareChoice> ChoosePointShare(const cv::Mat& image, bool gray, int
                                             const models::dpp::CompressedImage& annealed,
                                             const DppSteps& steps);
 
+// ChoosePointShare for tiles, the whole image never in memory at once:
+// each tile's crop of `annealed` is shrunk to its part of each share
+// (ScoreResizedTiles) under the finest layer that fills the tile's part of
+// the rest of the budget, in proportion to its pixels, and scored by the
+// tile's SSIM. The file's layer is one for the whole image, with one step,
+// so that it spends its bytes where the residual is, not by area: the tiles'
+// judgement is a little pessimistic for it. `start` is left empty (the
+// tiles rerun from `annealed` at the share's count).
+StatusOr<PointShareChoice> ChoosePointShareTiled(const cv::Mat& image, bool gray,
+                                                 int64_t budget, int64_t fixed,
+                                                 const models::dpp::CompressionOptions& model,
+                                                 const models::dpp::CompressedImage& annealed,
+                                                 const DppSteps& steps, const TileOptions& tiles,
+                                                 ParallelExecutor& executor);
+
 }  // namespace parsimony::scheduler
 
 #endif  // PARSIMONY_SCHEDULER_DPP_SIZING_H_

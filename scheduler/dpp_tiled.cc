@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <utility>
 #include <vector>
 
 namespace parsimony::scheduler {
@@ -96,22 +98,65 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
       });
   if (!parts.ok()) return parts.status();
 
-  // Merge: the image's corners (from the tiles that hold them), then every
-  // tile's points that fall in its core.
+  // Merge: the image's corners (from the tiles that hold them), the
+  // corners of the tiles' cores on the image's border, then every tile's
+  // points that fall in its core. Each tile's model leaned on its own corners: where few points
+  // cover a flat region, dropping them let one triangle reach from an edge
+  // far into it (a 1448 x 1448 leaf at 1.2 KB of points: streaks of leaf
+  // green across the white background from the borders' midpoints).
   dpp::CompressedImage merged;
   merged.width = image.cols;
   merged.height = image.rows;
   const double w = image.cols, h = image.rows;
   merged.points = {{0, 0}, {w, 0}, {0, h}, {w, h}};
   merged.colors.assign(4, {0.5, 0.5, 0.5});
+  // A core corner's colour: the mean of what the tiles around it gave
+  // their nearest corner, or the point nearest to it (the padded tiles'
+  // corners lie outside the core).
+  std::map<std::pair<int, int>, std::pair<std::array<double, 3>, int>> core_corners;
   for (const Tile& t : tiles) {
     const dpp::CompressedImage& part = (*parts)[t.index];
-    for (size_t i = 0; i < part.points.size(); ++i) {
-      const double x = part.points[i][0] + t.padded.x, y = part.points[i][1] + t.padded.y;
-      if (i < 4) {
-        for (int k = 0; k < 4; ++k) {
-          if (merged.points[k][0] == x && merged.points[k][1] == y) merged.colors[k] = part.colors[i];
+    for (const auto& [cx, cy] : {std::pair{t.core.x, t.core.y}, {t.core.br().x, t.core.y},
+                                 {t.core.x, t.core.br().y}, {t.core.br().x, t.core.br().y}}) {
+      const bool on_left_or_right = cx == 0 || cx == image.cols;
+      const bool on_top_or_bottom = cy == 0 || cy == image.rows;
+      // Inside the image the seam bands cross at a core corner, and re-fit it.
+      if (!on_left_or_right && !on_top_or_bottom) continue;
+      const bool image_corner = on_left_or_right && on_top_or_bottom;
+      size_t nearest = 0;
+      double best = 1e300;
+      for (size_t i = 0; i < part.points.size(); ++i) {
+        const double d = std::hypot(part.points[i][0] + t.padded.x - cx,
+                                    part.points[i][1] + t.padded.y - cy);
+        if (d < best) {
+          best = d;
+          nearest = i;
         }
+      }
+      const std::array<double, 3>& c = part.colors[nearest];
+      if (image_corner) {
+        for (int k = 0; k < 4; ++k) {
+          if (merged.points[k][0] == cx && merged.points[k][1] == cy) merged.colors[k] = c;
+        }
+        continue;
+      }
+      auto& [sum, count] = core_corners[{cx, cy}];
+      for (int k = 0; k < 3; ++k) sum[k] += c[k];
+      ++count;
+    }
+  }
+  for (const auto& [at, colour] : core_corners) {
+    const auto& [sum, count] = colour;
+    merged.points.push_back({double(at.first), double(at.second)});
+    merged.colors.push_back({sum[0] / count, sum[1] / count, sum[2] / count});
+  }
+  for (const Tile& t : tiles) {
+    const dpp::CompressedImage& part = (*parts)[t.index];
+    for (size_t i = 4; i < part.points.size(); ++i) {
+      const double x = part.points[i][0] + t.padded.x, y = part.points[i][1] + t.padded.y;
+      // A point on a core's corner is that corner, already merged.
+      if (core_corners.count({static_cast<int>(x), static_cast<int>(y)}) != 0 &&
+          x == std::floor(x) && y == std::floor(y)) {
         continue;
       }
       if (Inside({x, y}, cv::Rect2d(t.core))) {

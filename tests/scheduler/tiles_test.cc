@@ -92,10 +92,9 @@ TEST(TiledCompressionTest, MatchesUntiledWithoutSeamsForAnyThreadCount) {
     EXPECT_EQ(RunParsimony("dpp decompress " + dpp + " -o " + png + " --quiet").code, 0);
     return cv::imread(png);
   };
-  // Points only, as tiles store them: this compares the tiling, not the
-  // residual layer a whole image may add (docs/dpp.md; here it scores
-  // 0.6464 against the points' 0.6401).
-  const cv::Mat untiled = run("untiled", "--threads 2 --point-share 1");
+  // Both choose their point share: the tiles by their own SSIMs, under one
+  // residual layer for the whole image.
+  const cv::Mat untiled = run("untiled", "--threads 2");
   const cv::Mat tiled = run("tiled", "--tile 320 --threads 2");
   const cv::Mat tiled1 = run("tiled1", "--tile 320 --threads 1");
   EXPECT_EQ(ReadBytes(dir.File("tiled.dpp")), ReadBytes(dir.File("tiled1.dpp")));
