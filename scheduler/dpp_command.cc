@@ -42,6 +42,29 @@ void AddQuality(const cv::Mat& input, const io::PointImage& file, nlohmann::json
   (*result)["psnr_db"] = io::Psnr(reference, decoded);
 }
 
+// The layer's size and steps, and a brief that names it; nothing without one.
+void AddResidualReport(const std::string& input, const io::PointImage& out, size_t bytes,
+                       double point_share, const std::string& brief_tail,
+                       nlohmann::json* result) {
+  if (out.residual.empty()) return;
+  const size_t residual = io::internal::EncodeResidual(out.residual).size();
+  (*result)["residual"] = {{"bytes", residual},
+                           {"point_share", point_share},
+                           {"luma_step", io::ResidualStep(out.residual.luma_code)},
+                           {"chroma_step", io::ResidualStep(out.residual.chroma_code)}};
+  (*result)["brief"] = input + ": " + std::to_string(out.points.size()) + " points and a " +
+                       std::to_string(residual) + "-byte residual layer, " +
+                       std::to_string(bytes) + " bytes" + brief_tail;
+}
+
+// What ChoosePointShare saw.
+nlohmann::json ShareChoiceReport(const PointShareChoice& share) {
+  return {{"points_only_ssim", share.points_ssim},
+          {"best_layer_ssim", share.layer_ssim},
+          {"best_layer_point_share", share.layer_share},
+          {"point_share", share.share}};
+}
+
 // "4096", "4K", "4k", "4KB", "1.5K", "2M": bytes (K = 1024, M = 1024²);
 // 0 when the text is none of these.
 int64_t ParseByteCount(const std::string& text) {
@@ -241,10 +264,7 @@ class DppCompressCommand final : public Command {
                                                             o.model, *points, steps);
         if (!share.ok()) return share.status();
         point_share = share->share;
-        share_choice = {{"points_only_ssim", share->points_ssim},
-                        {"best_layer_ssim", share->layer_ssim},
-                        {"best_layer_point_share", share->layer_share},
-                        {"point_share", share->share}};
+        share_choice = ShareChoiceReport(*share);
         if (share->share < 1) {
           point_budget = share_of_budget(share->share);
           points = std::move(share->start);
@@ -293,16 +313,7 @@ class DppCompressCommand final : public Command {
         {"bytes", bytes.size()},
         {"bits_per_pixel", 8.0 * bytes.size() / pixels},
         {"run", RunReport(summary)}};
-    if (!out.residual.empty()) {
-      const size_t residual = io::internal::EncodeResidual(out.residual).size();
-      result["residual"] = {{"bytes", residual},
-                            {"point_share", point_share},
-                            {"luma_step", io::ResidualStep(out.residual.luma_code)},
-                            {"chroma_step", io::ResidualStep(out.residual.chroma_code)}};
-      result["brief"] = ctx.input + ": " + std::to_string(out.points.size()) + " points and a " +
-                        std::to_string(residual) + "-byte residual layer, " +
-                        std::to_string(bytes.size()) + " bytes";
-    }
+    AddResidualReport(ctx.input, out, bytes.size(), point_share, "", &result);
     if (!share_choice.is_null()) result["point_share_choice"] = share_choice;
     if (choose_step) {
       result["colour_step"] = steps.colour;
@@ -362,11 +373,8 @@ class DppCompressCommand final : public Command {
             StatusOr<PointShareChoice> share = ChoosePointShareTiled(
                 image, gray, budget, fixed, o.model, *points, steps, tiles_, executor);
             if (!share.ok()) return share.status();
-            share_choice = {{"points_only_ssim", share->points_ssim},
-                            {"best_layer_ssim", share->layer_ssim},
-                            {"best_layer_point_share", share->layer_share},
-                            {"point_share", share->share},
-                            {"judged_in", "tiles"}};
+            share_choice = ShareChoiceReport(*share);
+            share_choice["judged_in"] = "tiles";
             if (share->share < 1) {
               point_budget = std::max(fixed, static_cast<int64_t>(std::floor(budget * share->share)));
             }
@@ -466,16 +474,9 @@ class DppCompressCommand final : public Command {
     // a channel, over a gigabyte for a 12 MP image, and tiles exist so that
     // such images fit in memory.
     if (budget > 0) result["budget_bytes"] = budget;
-    if (!out.residual.empty()) {
-      const size_t residual = io::internal::EncodeResidual(out.residual).size();
-      result["residual"] = {{"bytes", residual},
-                            {"point_share", double(point_budget) / budget},
-                            {"luma_step", io::ResidualStep(out.residual.luma_code)},
-                            {"chroma_step", io::ResidualStep(out.residual.chroma_code)}};
-      result["brief"] = ctx.input + ": " + std::to_string(out.points.size()) +
-                        " points and a " + std::to_string(residual) + "-byte residual layer, " +
-                        std::to_string(bytes.size()) + " bytes, " + std::to_string(tiles) +
-                        " tiles";
+    if (budget > 0) {
+      AddResidualReport(ctx.input, out, bytes.size(), double(point_budget) / budget,
+                        ", " + std::to_string(tiles) + " tiles", &result);
     }
     if (!share_choice.is_null()) result["point_share_choice"] = share_choice;
     return result;

@@ -1,6 +1,7 @@
 #include "scheduler/dpp_tiled.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 #include <utility>
@@ -39,6 +40,55 @@ dpp::CompressedImage Crop(const dpp::CompressedImage& global, const cv::Rect& re
 
 bool Inside(const std::array<double, 2>& p, const cv::Rect2d& r) {
   return p[0] >= r.x && p[1] >= r.y && p[0] < r.br().x && p[1] < r.br().y;
+}
+
+// Widens each band's crop (`bands[i].padded`, `free[i]` relative to it) to
+// the triangles of `merged` that have a vertex in its free region, by at most
+// `reach` px a side: where points are few, a triangle can reach from one
+// tile far across the flat region of the next, which no tile's model saw (a
+// 1448 x 1448 leaf at 1.2 KB of points: a streak of leaf green over the
+// white background, from the leaf in one tile to the image's corner in the
+// other); a band that sees only its own width cannot tell that a birth in it
+// would end the streak.
+void ExtendToTriangles(const dpp::CompressedImage& merged, int reach, std::vector<Tile>* bands,
+                       std::vector<cv::Rect2d>* free) {
+  std::vector<cv::Rect2d> in_image;
+  // x0, y0, x1, y1 of what each band's triangles cover.
+  std::vector<std::array<double, 4>> reached;
+  for (size_t i = 0; i < bands->size(); ++i) {
+    const cv::Rect& p = (*bands)[i].padded;
+    in_image.emplace_back((*free)[i].x + p.x, (*free)[i].y + p.y, (*free)[i].width,
+                          (*free)[i].height);
+    reached.push_back({double(p.x), double(p.y), double(p.br().x), double(p.br().y)});
+  }
+  for (const auto& tri : dpp::TriangulatePoints(merged)) {
+    for (size_t i = 0; i < bands->size(); ++i) {
+      if (!Inside(merged.points[tri[0]], in_image[i]) &&
+          !Inside(merged.points[tri[1]], in_image[i]) &&
+          !Inside(merged.points[tri[2]], in_image[i])) {
+        continue;
+      }
+      for (const int v : tri) {
+        auto& r = reached[i];
+        r = {std::min(r[0], merged.points[v][0]), std::min(r[1], merged.points[v][1]),
+             std::max(r[2], merged.points[v][0]), std::max(r[3], merged.points[v][1])};
+      }
+    }
+  }
+  const cv::Rect image_rect(0, 0, merged.width, merged.height);
+  for (size_t i = 0; i < bands->size(); ++i) {
+    Tile& b = (*bands)[i];
+    const cv::Rect limit(b.padded.x - reach, b.padded.y - reach, b.padded.width + 2 * reach,
+                         b.padded.height + 2 * reach);
+    const auto& r = reached[i];
+    const int x0 = static_cast<int>(std::floor(r[0])), y0 = static_cast<int>(std::floor(r[1]));
+    const cv::Rect grown(x0, y0, static_cast<int>(std::ceil(r[2])) - x0,
+                         static_cast<int>(std::ceil(r[3])) - y0);
+    const cv::Rect padded = (b.padded | (grown & limit)) & image_rect;
+    (*free)[i].x = in_image[i].x - padded.x;
+    (*free)[i].y = in_image[i].y - padded.y;
+    b.padded = b.core = padded;
+  }
 }
 
 }  // namespace
@@ -198,6 +248,7 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
       bands.push_back(b);
     }
     if (bands.empty()) continue;
+    ExtendToTriangles(merged, options.seam_reach_px, &bands, &free);
     StatusOr<std::vector<dpp::CompressedImage>> refined = RunTiles<dpp::CompressedImage>(
         bands, executor, [&](const Tile& b) -> StatusOr<dpp::CompressedImage> {
           const dpp::CompressedImage crop = Crop(merged, b.padded);

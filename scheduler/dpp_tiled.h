@@ -32,6 +32,10 @@ struct TiledCompressionOptions {
   double start_temperature = 1e-6;
   // Half-width in px of the band re-annealed along each tile border.
   int seam_px = 32;
+  // How far past its margin a band's crop may widen to hold the triangles of
+  // its free points (ExtendToTriangles in dpp_tiled.cc): where points are
+  // sparse, triangles reach across flat regions. Bounded for memory.
+  int seam_reach_px = 256;
   // Proposals of a seam band's annealing per free point (at least 5000).
   // 100 left the leaf photo's border bands 0.017 SSIM below its inner
   // ones; 1000 brings them within 0.007 for 25 % more time.

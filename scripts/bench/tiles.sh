@@ -40,10 +40,18 @@ LEAF=../shared/data/linenet/leaf_zelkova/Zelkova_serrata_0.jpg
 echo
 echo "| 2 MP image | --bytes | tiled bytes | tiled SSIM | untiled bytes | untiled SSIM |"
 echo "| --- | --- | --- | --- | --- | --- |"
+run_2mp() {  # name image
+  local name=$1 img=$2
+  for kind in tiled untiled; do
+    tile=1024; [ $kind = untiled ] && tile=2000
+    $BIN dpp compress "$img" -o "$OUT/2mp.$kind.dpp" --bytes 12K --tile $tile --quiet 2>/dev/null
+    $BIN dpp decompress "$OUT/2mp.$kind.dpp" -o "$OUT/2mp.$kind.png" --quiet
+  done
+  echo "| $name | 12K | $(stat -c %s "$OUT/2mp.tiled.dpp") | $($TOOL compare "$img" "$OUT/2mp.tiled.png" | cut -d' ' -f1) | $(stat -c %s "$OUT/2mp.untiled.dpp") | $($TOOL compare "$img" "$OUT/2mp.untiled.png" | cut -d' ' -f1) |"
+}
 $TOOL make studio "$OUT/gen2mp.png" --size 1448 --seed 3
-for kind in tiled untiled; do
-  tile=1024; [ $kind = untiled ] && tile=2000
-  $BIN dpp compress "$OUT/gen2mp.png" -o "$OUT/2mp.$kind.dpp" --bytes 12K --tile $tile --quiet 2>/dev/null
-  $BIN dpp decompress "$OUT/2mp.$kind.dpp" -o "$OUT/2mp.$kind.png" --quiet
-done
-echo "| generated studio 1448² | 12K | $(stat -c %s "$OUT/2mp.tiled.dpp") | $($TOOL compare "$OUT/gen2mp.png" "$OUT/2mp.tiled.png" | cut -d' ' -f1) | $(stat -c %s "$OUT/2mp.untiled.dpp") | $($TOOL compare "$OUT/gen2mp.png" "$OUT/2mp.untiled.png" | cut -d' ' -f1) |"
+run_2mp "generated studio 1448²" "$OUT/gen2mp.png"
+if [ -f "$LEAF" ]; then
+  $TOOL crop "$LEAF" "$OUT/leaf2mp.png" 1448
+  run_2mp "leaf photo, 1448² at its centre" "$OUT/leaf2mp.png"
+fi

@@ -10,6 +10,7 @@
 //                                           --tile TILE`'s tiles, and of bands through
 //                                           the tiles' middles
 //   parsimony_image_tool convert A B        re-encodes A in B's format (by extension)
+//   parsimony_image_tool crop A B SIDE      B: the SIDE x SIDE square at A's centre
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -96,6 +97,16 @@ int main(int argc, char** argv) {
     const cv::Mat a = cv::imread(argv[2], cv::IMREAD_COLOR);
     return !a.empty() && cv::imwrite(argv[3], a) ? 0 : 1;
   }
+  if (verb == "crop" && argc == 5) {
+    const cv::Mat a = cv::imread(argv[2], cv::IMREAD_COLOR);
+    const int side = std::atoi(argv[4]);
+    if (a.empty() || side < 1 || side > std::min(a.cols, a.rows)) {
+      std::fprintf(stderr, "cannot crop %s to %s px\n", argv[2], argv[4]);
+      return 1;
+    }
+    const cv::Rect r((a.cols - side) / 2, (a.rows - side) / 2, side, side);
+    return cv::imwrite(argv[3], a(r)) ? 0 : 1;
+  }
   if (verb == "compare" && argc == 4) {
     const cv::Mat a = cv::imread(argv[2], cv::IMREAD_COLOR), b = cv::imread(argv[3], cv::IMREAD_COLOR);
     if (a.empty() || b.empty() || a.size() != b.size()) {
@@ -140,7 +151,7 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr,
                "usage: %s make clipart|studio|layers OUT.png [--size N] [--seed S] [--opaque K] [--semi T]\n"
-               "       %s compare A B\n",
+               "       %s compare A B | seams A B TILE | convert A B | crop A B SIDE\n",
                argv[0], argv[0]);
   return 2;
 }
