@@ -18,13 +18,16 @@ add_library(parsimony_models STATIC
   dpp/process.cc
   dpp/point_set.cc
   dpp/process_kernels.cc
+  sketch/ends.cc
   sketch/explore.cc
   sketch/finalize.cc
   sketch/fit.cc
   sketch/graph.cc
   sketch/hypergraph.cc
+  sketch/ink_window.cc
   sketch/prune.cc
   sketch/skeleton.cc
+  sketch/thinning.cc
   sketch/sketch.cc
 )
 add_library(parsimony::models ALIAS parsimony_models)

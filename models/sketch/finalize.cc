@@ -16,10 +16,14 @@
 #include <glog/logging.h>
 
 #include "models/sketch/fit.h"
+#include "models/sketch/ink_window.h"
 #include "models/sketch/skeleton.h"
 
 namespace parsimony::models::sketch {
 namespace {
+
+using internal::GoldenSection;
+using internal::InkWindow;
 
 struct Work {
   std::vector<Vec2> pts;
@@ -364,92 +368,6 @@ void InkWidths(const cv::Mat& ink, std::vector<Work>* works) {
   }
 }
 
-// How far the strokes drawn by curves miss the ink in a disc around a
-// junction: the sum over its pixels of |drawn coverage - ink|, coverage
-// falling from 1 to 0 over the pixel at the stroke's edge, so that it
-// varies smoothly as a curve moves. The curves that do not move are drawn
-// once; Mismatch adds the moving ones.
-class InkWindow {
- public:
-  InkWindow(const cv::Mat& ink, const Vec2& centre, double radius)
-      : centre_(centre), radius_(radius) {
-    const int x0 = std::max(0, static_cast<int>(std::floor(centre.x() - radius)));
-    const int y0 = std::max(0, static_cast<int>(std::floor(centre.y() - radius)));
-    const int x1 = std::min(ink.cols, static_cast<int>(std::ceil(centre.x() + radius)) + 1);
-    const int y1 = std::min(ink.rows, static_cast<int>(std::ceil(centre.y() + radius)) + 1);
-    for (int y = y0; y < y1; ++y) {
-      for (int x = x0; x < x1; ++x) {
-        const Vec2 p(x + 0.5, y + 0.5);
-        if ((p - centre).squaredNorm() > radius * radius) continue;
-        pixels_.push_back(p);
-        ink_.push_back(ink.at<uint8_t>(y, x) ? 1.0 : 0.0);
-      }
-    }
-    fixed_.assign(pixels_.size(), 0.0);
-  }
-  void AddFixed(const Bezier& c, double width) {
-    fixed_curves_.push_back({c, width});
-    Draw(c, scale_ * width, &fixed_);
-  }
-  // The skeleton's widths are estimates, and a drawn stroke wider or
-  // narrower than its ink pulls the search toward more or less overlap
-  // with its neighbours: all widths are scaled by the factor that makes
-  // the strokes of `moving` and the fixed ones match the ink best as they
-  // stand.
-  void FitWidths(const std::vector<std::pair<Bezier, double>>& moving) {
-    double best = 1e300, best_scale = 1;
-    for (double scale = 0.6; scale < 1.45; scale += 0.1) {
-      SetScale(scale);
-      const double m = Mismatch(moving);
-      if (m < best) best = m, best_scale = scale;
-    }
-    SetScale(best_scale);
-  }
-  double Mismatch(const std::vector<std::pair<Bezier, double>>& moving) const {
-    std::vector<double> cover = fixed_;
-    for (const auto& [c, width] : moving) Draw(c, scale_ * width, &cover);
-    double sum = 0;
-    for (size_t i = 0; i < cover.size(); ++i) sum += std::abs(cover[i] - ink_[i]);
-    return sum;
-  }
-
- private:
-  void SetScale(double scale) {
-    scale_ = scale;
-    fixed_.assign(pixels_.size(), 0.0);
-    for (const auto& [c, width] : fixed_curves_) Draw(c, scale_ * width, &fixed_);
-  }
-  void Draw(const Bezier& c, double width, std::vector<double>* cover) const {
-    const int n = std::max(8, static_cast<int>(c.Length() / 1.5));
-    const std::vector<Vec2> all = c.Sample(n);
-    const double h = 0.5 * width;
-    // The polyline's pieces that can reach the disc.
-    std::vector<std::pair<Vec2, Vec2>> near;
-    for (size_t k = 1; k < all.size(); ++k) {
-      const double reach = radius_ + h + 1 + (all[k] - all[k - 1]).norm();
-      if ((all[k] - centre_).squaredNorm() < reach * reach) near.push_back({all[k - 1], all[k]});
-    }
-    if (near.empty()) return;
-    for (size_t i = 0; i < pixels_.size(); ++i) {
-      double best = 1e300;
-      for (const auto& [a, b] : near) {
-        const Vec2 d = b - a;
-        const double len2 = d.squaredNorm();
-        const double u = len2 > 0 ? std::clamp((pixels_[i] - a).dot(d) / len2, 0.0, 1.0) : 0;
-        best = std::min(best, (pixels_[i] - a - u * d).squaredNorm());
-      }
-      const double v = std::clamp(h - std::sqrt(best) + 0.5, 0.0, 1.0);
-      (*cover)[i] = std::max((*cover)[i], v);
-    }
-  }
-  Vec2 centre_;
-  double radius_;
-  double scale_ = 1;
-  std::vector<std::pair<Bezier, double>> fixed_curves_;
-  std::vector<Vec2> pixels_;
-  std::vector<double> ink_, fixed_;
-};
-
 // The ink window around a junction with every curve but `moving` drawn.
 InkWindow WindowAround(const cv::Mat& ink, const Vec2& centre, double width,
                        const std::vector<Work>& works, const std::set<int>& moving) {
@@ -458,25 +376,6 @@ InkWindow WindowAround(const cv::Mat& ink, const Vec2& centre, double width,
     if (!moving.count(static_cast<int>(h))) window.AddFixed(works[h].curve, StrokeWidth(works[h]));
   }
   return window;
-}
-
-// The t in [lo, hi] minimizing f, by golden section over `iterations`
-// steps (f unimodal there): the last bracket's middle; *f_min the lower of
-// its two inner values.
-template <typename F>
-double GoldenSection(const F& f, double lo, double hi, int iterations, double* f_min) {
-  const double phi = 0.5 * (std::sqrt(5.0) - 1);
-  double a = hi - phi * (hi - lo), b = lo + phi * (hi - lo);
-  double fa = f(a), fb = f(b);
-  for (int iter = 0; iter < iterations; ++iter) {
-    if (fa < fb) {
-      hi = b; b = a; fb = fa; a = hi - phi * (hi - lo); fa = f(a);
-    } else {
-      lo = a; a = b; fa = fb; b = lo + phi * (hi - lo); fb = f(b);
-    }
-  }
-  if (f_min) *f_min = std::min(fa, fb);
-  return 0.5 * (lo + hi);
 }
 
 // Junctions where curves end and none passes through: the point their
@@ -835,91 +734,6 @@ std::vector<FinalCurve> FinalizeCurves(const TopoGraph& graph,
     f.free_end = w.end_node >= 0 && graph.nodes[w.end_node].degree == 1;
   }
   return out;
-}
-
-void FitFreeEndsToInk(const cv::Mat& gray, const cv::Mat& ink, std::vector<FinalCurve>* curves) {
-  CHECK(gray.type() == CV_8UC1 && ink.type() == CV_8UC1 && gray.size() == ink.size());
-  // Pixel (i, j) covers [i, i + 1) x [j, j + 1): its centre is at +0.5
-  // (engine/README.md).
-  auto pixel = [](const Vec2& p, int* x, int* y) {
-    *x = static_cast<int>(std::floor(p.x()));
-    *y = static_cast<int>(std::floor(p.y()));
-  };
-  auto on_ink = [&](const Vec2& p) {
-    int x, y;
-    pixel(p, &x, &y);
-    return x >= 0 && y >= 0 && x < ink.cols && y < ink.rows && ink.at<uint8_t>(y, x) != 0;
-  };
-  // The distance to the paper from pixel centres bounds the cross-sections
-  // below, which may run on into a line that passes close by.
-  cv::Mat dist;
-  cv::distanceTransform(ink, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
-  auto to_paper = [&](const Vec2& p) {
-    int x, y;
-    pixel(p, &x, &y);
-    return x >= 0 && y >= 0 && x < ink.cols && y < ink.rows ? double{dist.at<float>(y, x)} : 0.0;
-  };
-  constexpr double kStep = 0.25;
-  // Distance from p along the unit direction d to the ink's edge: where
-  // the gray level, sampled between samples, crosses halfway from the ink
-  // at p to the paper beyond (anti-aliasing puts the geometric edge there,
-  // at any width). Returns -1 when p is not on ink.
-  auto edge = [&](const Vec2& p, const Vec2& d) {
-    if (!on_ink(p)) return -1.0;
-    double s = 0;
-    while (on_ink(p + (s + kStep) * d) && s < 4 * std::max(ink.cols, ink.rows)) s += kStep;
-    const double dark = GrayAt(gray, p), paper = GrayAt(gray, p + (s + 2) * d);
-    const double mid = 0.5 * (dark + paper);
-    if (!(paper - dark > 8)) return s + 0.5 * kStep;
-    double prev = GrayAt(gray, p + std::max(0.0, s - 2) * d);
-    for (double u = std::max(0.0, s - 2) + kStep; u <= s + 2; u += kStep) {
-      const double g = GrayAt(gray, p + u * d);
-      if (g >= mid && prev < mid) return u - kStep + kStep * (mid - prev) / (g - prev);
-      prev = g;
-    }
-    return s + 0.5 * kStep;
-  };
-  for (FinalCurve& f : *curves) {
-    if (f.frozen) continue;
-    for (const bool at_end : {false, true}) {
-      if (!(at_end ? f.free_end : f.free_start)) continue;
-      Bezier& c = f.curve;
-      const Vec2 p = at_end ? c.back() : c.front();
-      Vec2 d = at_end ? c.Derivative(1) : Vec2(-c.Derivative(0));
-      if (d.norm() < 1e-9) continue;
-      d.normalize();
-      const double ink_end = edge(p, d);
-      if (ink_end < 0) continue;
-      // The half-width: cross-sections of the line's last stretch (an
-      // upper quartile: the cap at the very end is narrower).
-      const double length = c.Length();
-      std::vector<double> halves;
-      double widest = 0;
-      const Vec2 n0(-d.y(), d.x());
-      const double first = std::max(0.0, edge(p, n0)) + std::max(0.0, edge(p, -n0));
-      const double reach = std::min(0.5 * length, 1.5 * first + 3);
-      for (double s = 0; s <= reach; s += 1) {
-        const double t = length > 0 ? s / length : 0;
-        const double tt = at_end ? 1 - t : t;
-        const Vec2 q = c.Eval(tt);
-        Vec2 n = c.Derivative(tt);
-        if (n.norm() < 1e-9) continue;
-        n = Vec2(-n.y(), n.x()).normalized();
-        const double a = edge(q, n), b = edge(q, -n);
-        if (a >= 0 && b >= 0) halves.push_back(0.5 * (a + b));
-        widest = std::max(widest, to_paper(q));
-      }
-      if (halves.empty()) continue;
-      std::sort(halves.begin(), halves.end());
-      const double half_width = std::min(halves[halves.size() * 3 / 4], widest + 0.5);
-      // Back by at most half a width, and a quarter of the curve, so that a
-      // short stroke cannot turn over.
-      const double move =
-          std::clamp(ink_end - half_width, -std::min(half_width, 0.25 * length), ink_end);
-      std::vector<Vec2>& cp = c.mutable_control_points();
-      (at_end ? cp.back() : cp.front()) += move * d;
-    }
-  }
 }
 
 }  // namespace parsimony::models::sketch
