@@ -248,6 +248,11 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
       bands.push_back(b);
     }
     if (bands.empty()) continue;
+    // Each band weighs its error per pixel of its own width, as before it
+    // was widened: the seam pass's trade-off stays the same wherever the
+    // triangles are small.
+    std::vector<double> band_pixels;
+    for (const Tile& b : bands) band_pixels.push_back(b.padded.area());
     ExtendToTriangles(merged, options.seam_reach_px, &bands, &free);
     StatusOr<std::vector<dpp::CompressedImage>> refined = RunTiles<dpp::CompressedImage>(
         bands, executor, [&](const Tile& b) -> StatusOr<dpp::CompressedImage> {
@@ -256,6 +261,7 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
           for (size_t i = 4; i < crop.points.size(); ++i) free_points += Inside(crop.points[i], free[b.index]);
           dpp::CompressRunOptions o = options.run;
           o.image_id = TileImageId(options.run.image_id, pass, b.index);
+          o.model.fidelity_pixels = band_pixels[b.index];
           o.proposals = std::max<int64_t>(
               5000, int64_t{options.seam_proposals_per_point} * std::max(1, free_points));
           return dpp::RefineRegion(image(b.padded), crop, free[b.index], o, serial);

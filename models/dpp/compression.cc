@@ -38,6 +38,8 @@ Status CompressionOptions::Check() const {
     err << "CompressionOptions.color_sigma = " << color_sigma << " must be > 0";
   } else if (!(position_step_px >= 0 && position_step_px <= 1)) {
     err << "CompressionOptions.position_step_px = " << position_step_px << " must be in [0, 1]";
+  } else if (!(fidelity_pixels >= 0)) {
+    err << "CompressionOptions.fidelity_pixels = " << fidelity_pixels << " must be >= 0";
   } else {
     return Status::Ok();
   }
@@ -128,7 +130,9 @@ double CompressionModel::FaceError(FaceHandle f) const {
 
 double CompressionModel::EnergyOf(double fidelity_sum, int points) const {
   const CompressionOptions& o = problem_->options;
-  const double pixels = static_cast<double>(problem_->width) * problem_->height;
+  const double pixels = o.fidelity_pixels > 0
+                            ? o.fidelity_pixels
+                            : static_cast<double>(problem_->width) * problem_->height;
   return (1 - o.alpha) * fidelity_sum / pixels + o.alpha * points / o.poisson;
 }
 

@@ -55,6 +55,11 @@ struct CompressionOptions {
   // of nearly degenerate triangles balances extreme colours against each
   // other). 0: no snapping.
   double position_step_px = 0.25;
+  // The pixels the fidelity term is averaged over; 0: the image's. A crop
+  // refined on its own (RefineRegion) keeps the trade-off and the
+  // temperatures of a smaller region by naming that region's pixels: the
+  // mean over a larger crop would weigh each point's error less against α.
+  double fidelity_pixels = 0;
 
   Status Check() const;
 };

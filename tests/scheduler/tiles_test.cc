@@ -6,7 +6,9 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -111,6 +113,43 @@ TEST(TiledCompressionTest, MatchesUntiledWithoutSeamsForAnyThreadCount) {
               ssim_untiled, FileSize(dir.File("untiled.dpp")), ssim_tiled, bytes_tiled, seam, inner);
   EXPECT_GE(ssim_tiled, ssim_untiled - 0.01);
   EXPECT_GE(seam, inner - 0.01);
+}
+
+// Texture that points cannot hold: the tiles choose a residual layer as a
+// whole image does, one layer for the whole image under the merged points,
+// and a forced share is honoured in tiles too.
+TEST(TiledCompressionTest, TexturedTilesTakeOneResidualLayer) {
+  io::TempDir dir;
+  const std::string image = dir.File("texture.png");
+  const cv::Mat original = testing::TexturedScene(600, 480, 8);
+  cv::imwrite(image, original);
+  auto run = [&](const std::string& name, const std::string& args) {
+    const std::string dpp = dir.File(name + ".dpp"), png = dir.File(name + ".png");
+    const Outcome o = RunParsimony("dpp compress " + image + " -o " + dpp + " --bytes 8K " +
+                                   args + " --quiet");
+    EXPECT_EQ(o.code, 0) << o.err;
+    EXPECT_EQ(RunParsimony("dpp decompress " + dpp + " -o " + png + " --quiet").code, 0);
+    const std::string bytes = ReadBytes(dpp);
+    EXPECT_LE(bytes.size(), 8192u) << name;
+    // Points alone stop short here (the tiles find no point that pays, and
+    // say so); a layer fills what they leave.
+    if (name != "points") EXPECT_GE(bytes.size(), static_cast<size_t>(0.9 * 8192)) << name;
+    return std::pair<double, int>{testing::Ssim(original, cv::imread(png)),
+                                  bytes.size() > 4 ? bytes[4] : 0};  // the format's version
+  };
+  const auto [untiled, untiled_version] = run("untiled", "--threads 2");
+  const auto [tiled, tiled_version] = run("tiled", "--tile 300 --threads 2");
+  const auto [points, points_version] = run("points", "--tile 300 --threads 2 --point-share 1");
+  const auto [forced, forced_version] = run("forced", "--tile 300 --threads 2 --point-share 0.3");
+  std::printf("untiled SSIM %.4f (v%d), tiled %.4f (v%d), tiled points only %.4f (v%d), "
+              "tiled --point-share 0.3 %.4f (v%d)\n", untiled, untiled_version, tiled,
+              tiled_version, points, points_version, forced, forced_version);
+  EXPECT_EQ(untiled_version, 3);  // with a layer
+  EXPECT_EQ(tiled_version, 3);
+  EXPECT_EQ(points_version, 2);
+  EXPECT_EQ(forced_version, 3);
+  EXPECT_GE(tiled, untiled - 0.01);
+  EXPECT_GE(tiled, points + 0.02);
 }
 
 }  // namespace
