@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <limits>
 #include <memory>
 #include <utility>
 
@@ -340,35 +342,87 @@ StatusOr<PointShareChoice> ChoosePointShareTiled(const cv::Mat& image, bool gray
   const int64_t size =
       static_cast<int64_t>(io::EncodePointImage(ToPointImage(annealed, gray, steps)).size());
   const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
-  // The first total is the set as it is (points only), then each share's.
+  // The first total is the set as it is (points only), then each share's,
+  // with the bytes its layer may take (the length field off).
   std::vector<int> totals{std::max(0, n)};
-  // The layer's bytes a pixel at each total.
-  std::vector<double> layer_per_px{0};
-  const double pixels = static_cast<double>(image.cols) * image.rows;
+  std::vector<double> room{0};
   for (const double share : kPointShares) {
     totals.push_back(PointsFor(0.985 * share * budget, fixed, per_point));
-    layer_per_px.push_back(
-        std::max(0.0, budget - (fixed + totals.back() * per_point)) / pixels);
+    room.push_back(budget - (fixed + totals.back() * per_point) - 4);
   }
-  StatusOr<std::vector<double>> scores = ScoreResizedTiles(
+  const double pixels = static_cast<double>(image.cols) * image.rows;
+  // Each tile scores its layer at every step code of kTileCodes, coarsest
+  // first, as (bytes, SSIM) pairs; the codes whose bytes exceed
+  // kMaxRoomPerTile times the tile's part of the room are left out (+inf).
+  // The one layer of the file has one step: its bytes go where the residual
+  // is, so that a tile's part of them is not its part of the pixels (on the
+  // 11 MP leaf at 64 KB, rooms by pixels chose points only, SSIM 0.954,
+  // where a layer gives 0.970).
+  constexpr int kTileCodes[] = {255, 224, 192, 160, 128, 96, 64, 32, 0};
+  constexpr double kMaxRoomPerTile = 8;
+  const double inf = std::numeric_limits<double>::infinity();
+  StatusOr<std::vector<TileEvaluation>> per_tile = EvaluateResizedTiles(
       image, annealed, totals, tiles, model, executor,
-      [&](const cv::Mat& tile) -> TileScore {
+      [&](const cv::Mat& tile) -> TileEvaluate {
         auto reference = std::make_shared<cv::Mat>(EightBit(tile));
         auto ssim_of = std::make_shared<io::SsimReference>(*reference);
         return [&, reference, ssim_of](const dpp::CompressedImage& set, size_t i) {
           const cv::Mat base = DecodedAs(set, gray, steps, reference->channels());
-          if (i == 0) return ssim_of->Score(base);
-          const auto room = static_cast<int64_t>(layer_per_px[i] * reference->total());
-          return ssim_of->Score(io::AddResidual(base, FitResidual(*reference, base, room)));
+          if (i == 0) return std::vector<double>{ssim_of->Score(base)};
+          const io::ResidualTransform transform = io::TransformResidual(*reference, base);
+          const double cap = kMaxRoomPerTile * room[i] * reference->total() / pixels;
+          std::vector<double> values;
+          for (const int code : kTileCodes) {
+            if (!values.empty() && values[values.size() - 2] > cap) {
+              values.insert(values.end(), {inf, 0.0});
+              continue;
+            }
+            const io::ResidualLayer layer = io::QuantizeResidual(
+                transform, code, std::min(io::kMaxResidualCode, code + kChromaCodeOffset));
+            values.push_back(static_cast<double>(io::internal::EncodeResidual(layer).size()));
+            values.push_back(ssim_of->Score(io::AddResidual(base, layer)));
+          }
+          return values;
         };
       });
-  if (!scores.ok()) return scores.status();
+  if (!per_tile.ok()) return per_tile.status();
+  double area = 0;
+  for (const TileEvaluation& t : *per_tile) area += t.core_area;
+  area = std::max(1.0, area);
+  const auto mean_ssim = [&](size_t i, size_t k) {  // total i, code k
+    double sum = 0;
+    for (const TileEvaluation& t : *per_tile) sum += t.core_area * t.values[i][2 * k + 1];
+    return sum / area;
+  };
+  const auto layer_bytes = [&](size_t i, size_t k) {  // the cores' part of the tiles' bytes
+    double sum = 0;
+    for (const TileEvaluation& t : *per_tile) {
+      sum += t.values[i][2 * k] * t.core_area / std::max(1.0, t.padded_area);
+    }
+    return sum;
+  };
   PointShareChoice choice;
-  choice.points_ssim = (*scores)[0];
+  for (const TileEvaluation& t : *per_tile) choice.points_ssim += t.core_area * t.values[0][0];
+  choice.points_ssim /= area;
   choice.layer_ssim = -2;
-  for (size_t i = 1; i < scores->size(); ++i) {
-    if ((*scores)[i] > choice.layer_ssim) {
-      choice.layer_ssim = (*scores)[i];
+  for (size_t i = 1; i < totals.size(); ++i) {
+    // The finest code that fits the room, and part of the way to the next
+    // finer one by the bytes left (log bytes are about linear in the code).
+    double ssim = -2;
+    for (size_t k = 0; k < std::size(kTileCodes); ++k) {
+      const double bytes = layer_bytes(i, k);
+      if (bytes > room[i]) {
+        if (k > 0 && std::isfinite(bytes)) {
+          const double fitted = layer_bytes(i, k - 1);
+          const double f = std::log(room[i] / fitted) / std::log(bytes / fitted);
+          ssim = (1 - f) * mean_ssim(i, k - 1) + f * mean_ssim(i, k);
+        }
+        break;
+      }
+      ssim = mean_ssim(i, k);
+    }
+    if (ssim > choice.layer_ssim) {
+      choice.layer_ssim = ssim;
       choice.layer_share = kPointShares[i - 1];
     }
   }

@@ -189,12 +189,12 @@ StatusOr<PointShareChoice> ChoosePointShare(const cv::Mat& image, bool gray, int
 
 // ChoosePointShare for tiles, the whole image never in memory at once:
 // each tile's crop of `annealed` is shrunk to its part of each share
-// (ScoreResizedTiles) under the finest layer that fills the tile's part of
-// the rest of the budget, in proportion to its pixels, and scored by the
-// tile's SSIM. The file's layer is one for the whole image, with one step,
-// so that it spends its bytes where the residual is, not by area: the tiles'
-// judgement is a little pessimistic for it. `start` is left empty (the
-// tiles rerun from `annealed` at the share's count).
+// (EvaluateResizedTiles) and scored by the tile's SSIM under layers at a
+// ladder of steps; the file's one layer has one step for the whole image,
+// so for each share the step is the finest whose bytes, summed over the
+// tiles' cores, fit what the points leave (interpolated toward the next),
+// and its score the tiles' SSIMs averaged by core area. `start` is left
+// empty (the tiles rerun from `annealed` at the share's count).
 StatusOr<PointShareChoice> ChoosePointShareTiled(const cv::Mat& image, bool gray,
                                                  int64_t budget, int64_t fixed,
                                                  const models::dpp::CompressionOptions& model,

@@ -297,39 +297,53 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
   return merged;
 }
 
-StatusOr<std::vector<double>> ScoreResizedTiles(
+StatusOr<std::vector<TileEvaluation>> EvaluateResizedTiles(
     const cv::Mat& image, const dpp::CompressedImage& merged, const std::vector<int>& totals,
     const TileOptions& tile_options, const dpp::CompressionOptions& model,
-    ParallelExecutor& executor,
-    const std::function<TileScore(const cv::Mat&)>& scorer) {
+    ParallelExecutor& executor, const std::function<TileEvaluate(const cv::Mat&)>& evaluator) {
   PARSIMONY_RETURN_IF_ERROR(tile_options.Check());
   const std::vector<Tile> tiles = SplitIntoTiles(image.cols, image.rows, tile_options);
   const double n = std::max<double>(1, static_cast<double>(merged.points.size()) - 4);
-  StatusOr<std::vector<std::vector<double>>> per_tile = RunTiles<std::vector<double>>(
-      tiles, executor, [&](const Tile& t) -> StatusOr<std::vector<double>> {
+  return RunTiles<TileEvaluation>(
+      tiles, executor, [&](const Tile& t) -> StatusOr<TileEvaluation> {
         const dpp::CompressedImage crop = Crop(merged, t.padded);
         const double share = (static_cast<double>(crop.points.size()) - 4) / n;
         std::vector<int> targets;
         for (const int total : totals) {
           targets.push_back(std::max(0, static_cast<int>(std::lround(share * total))));
         }
-        std::vector<double> scores;
+        TileEvaluation out;
+        out.core_area = t.core.area();
+        out.padded_area = t.padded.area();
         const cv::Mat tile_image = image(t.padded);
-        const TileScore score = scorer(tile_image);
+        const TileEvaluate evaluate = evaluator(tile_image);
         PARSIMONY_RETURN_IF_ERROR(dpp::ResizePointSets(
             tile_image, crop, targets, model, [&](dpp::CompressedImage set) {
-              scores.push_back(score(set, scores.size()));
+              out.values.push_back(evaluate(set, out.values.size()));
               return true;
             }));
-        return scores;
+        return out;
+      });
+}
+
+StatusOr<std::vector<double>> ScoreResizedTiles(
+    const cv::Mat& image, const dpp::CompressedImage& merged, const std::vector<int>& totals,
+    const TileOptions& tile_options, const dpp::CompressionOptions& model,
+    ParallelExecutor& executor,
+    const std::function<TileScore(const cv::Mat&)>& scorer) {
+  StatusOr<std::vector<TileEvaluation>> per_tile = EvaluateResizedTiles(
+      image, merged, totals, tile_options, model, executor,
+      [&](const cv::Mat& tile) -> TileEvaluate {
+        return [score = scorer(tile)](const dpp::CompressedImage& set, size_t i) {
+          return std::vector<double>{score(set, i)};
+        };
       });
   if (!per_tile.ok()) return per_tile.status();
   std::vector<double> mean(totals.size(), 0.0);
   double area = 0;
-  for (const Tile& t : tiles) {
-    const double a = t.core.area();
-    area += a;
-    for (size_t i = 0; i < totals.size(); ++i) mean[i] += a * (*per_tile)[t.index][i];
+  for (const TileEvaluation& t : *per_tile) {
+    area += t.core_area;
+    for (size_t i = 0; i < totals.size(); ++i) mean[i] += t.core_area * t.values[i][0];
   }
   for (double& m : mean) m /= std::max(1.0, area);
   return mean;

@@ -62,6 +62,20 @@ StatusOr<models::dpp::CompressedImage> CompressTiled(const cv::Mat& image,
 // total's scores averaged over the tiles, weighted by their cores' areas.
 // The same for any thread count.
 using TileScore = std::function<double(const models::dpp::CompressedImage&, size_t)>;
+// The same resized crops, each tile's evaluation kept: for each tile (in
+// tile order), for each of `totals`, what `evaluator(tile image)` returned.
+struct TileEvaluation {
+  std::vector<std::vector<double>> values;
+  double core_area = 0;
+  double padded_area = 0;
+};
+using TileEvaluate =
+    std::function<std::vector<double>(const models::dpp::CompressedImage&, size_t)>;
+StatusOr<std::vector<TileEvaluation>> EvaluateResizedTiles(
+    const cv::Mat& image, const models::dpp::CompressedImage& merged,
+    const std::vector<int>& totals, const TileOptions& tiles,
+    const models::dpp::CompressionOptions& model, ParallelExecutor& executor,
+    const std::function<TileEvaluate(const cv::Mat&)>& evaluator);
 StatusOr<std::vector<double>> ScoreResizedTiles(
     const cv::Mat& image, const models::dpp::CompressedImage& merged,
     const std::vector<int>& totals, const TileOptions& tiles,
