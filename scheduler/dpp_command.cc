@@ -376,7 +376,8 @@ class DppCompressCommand final : public Command {
             share_choice = ShareChoiceReport(*share);
             share_choice["judged_in"] = "tiles";
             if (share->share < 1) {
-              point_budget = std::max(fixed, static_cast<int64_t>(std::floor(budget * share->share)));
+              point_budget =
+                  std::max(fixed, static_cast<int64_t>(std::floor(budget * share->share)));
             }
           }
           // The step chosen as for a whole image (ChooseColourStep), then

@@ -81,18 +81,26 @@ double BandSsim(const cv::Mat& a, const cv::Mat& b, int at, bool columns) {
   return testing::Ssim(a(r), b(r));
 }
 
+// `dpp compress image --bytes budget args` to dir/name.dpp, decoded to
+// dir/name.png; returns the decoded image.
+cv::Mat CompressAndDecode(const io::TempDir& dir, const std::string& image,
+                          const std::string& budget, const std::string& name,
+                          const std::string& args) {
+  const std::string dpp = dir.File(name + ".dpp"), png = dir.File(name + ".png");
+  const Outcome o = RunParsimony("dpp compress " + image + " -o " + dpp + " --bytes " + budget +
+                                 " " + args + " --quiet");
+  EXPECT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(RunParsimony("dpp decompress " + dpp + " -o " + png + " --quiet").code, 0);
+  return cv::imread(png);
+}
+
 TEST(TiledCompressionTest, MatchesUntiledWithoutSeamsForAnyThreadCount) {
   io::TempDir dir;
   const std::string image = dir.File("photo.png");
   const cv::Mat original = testing::PhotoLike(640, 11);
   cv::imwrite(image, original);
   auto run = [&](const std::string& name, const std::string& args) {
-    const std::string dpp = dir.File(name + ".dpp"), png = dir.File(name + ".png");
-    const Outcome o = RunParsimony("dpp compress " + image + " -o " + dpp + " --bytes 12K " +
-                                   args + " --quiet");
-    EXPECT_EQ(o.code, 0) << o.err;
-    EXPECT_EQ(RunParsimony("dpp decompress " + dpp + " -o " + png + " --quiet").code, 0);
-    return cv::imread(png);
+    return CompressAndDecode(dir, image, "12K", name, args);
   };
   // Both choose their point share: the tiles by their own SSIMs, under one
   // residual layer for the whole image.
@@ -124,17 +132,13 @@ TEST(TiledCompressionTest, TexturedTilesTakeOneResidualLayer) {
   const cv::Mat original = testing::TexturedScene(600, 480, 8);
   cv::imwrite(image, original);
   auto run = [&](const std::string& name, const std::string& args) {
-    const std::string dpp = dir.File(name + ".dpp"), png = dir.File(name + ".png");
-    const Outcome o = RunParsimony("dpp compress " + image + " -o " + dpp + " --bytes 8K " +
-                                   args + " --quiet");
-    EXPECT_EQ(o.code, 0) << o.err;
-    EXPECT_EQ(RunParsimony("dpp decompress " + dpp + " -o " + png + " --quiet").code, 0);
-    const std::string bytes = ReadBytes(dpp);
+    const cv::Mat decoded = CompressAndDecode(dir, image, "8K", name, args);
+    const std::string bytes = ReadBytes(dir.File(name + ".dpp"));
     EXPECT_LE(bytes.size(), 8192u) << name;
     // Points alone stop short here (the tiles find no point that pays, and
     // say so); a layer fills what they leave.
     if (name != "points") EXPECT_GE(bytes.size(), static_cast<size_t>(0.9 * 8192)) << name;
-    return std::pair<double, int>{testing::Ssim(original, cv::imread(png)),
+    return std::pair<double, int>{testing::Ssim(original, decoded),
                                   bytes.size() > 4 ? bytes[4] : 0};  // the format's version
   };
   const auto [untiled, untiled_version] = run("untiled", "--threads 2");
