@@ -18,6 +18,7 @@ add_library(parsimony_models STATIC
   dpp/process.cc
   dpp/point_set.cc
   dpp/process_kernels.cc
+  sketch/dots.cc
   sketch/ends.cc
   sketch/explore.cc
   sketch/finalize.cc
