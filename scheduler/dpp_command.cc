@@ -448,10 +448,7 @@ class DppCompressCommand final : public Command {
       // decoded points, two byte images, are what the layer needs in memory
       // besides its own coefficients.
       const cv::Mat reference = EightBit(image);
-      cv::Mat base = RenderFile(out, 1.0);
-      if (base.channels() != reference.channels()) {
-        cv::cvtColor(base, base, cv::COLOR_GRAY2BGR);  // gray points of a colour image
-      }
+      const cv::Mat base = RenderFileAs(out, reference.channels());
       out.residual = FitResidual(reference, base, budget - static_cast<int64_t>(bytes.size()));
       bytes = io::EncodePointImage(out);
     }

@@ -83,18 +83,22 @@ cv::Mat EightBit(const cv::Mat& image) {
   return out;
 }
 
+namespace {
+
+// The bytes a point of `points` takes in its file beyond the `fixed` ones.
+double BytesPerPoint(const dpp::CompressedImage& points, bool gray, const DppSteps& steps,
+                     int64_t fixed) {
+  const int n = static_cast<int>(points.points.size()) - 4;
+  const int64_t size =
+      static_cast<int64_t>(io::EncodePointImage(ToPointImage(points, gray, steps)).size());
+  return n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+}
+
+}  // namespace
+
 cv::Mat DecodedAs(const dpp::CompressedImage& points, bool gray, const DppSteps& steps,
                   int channels) {
-  bool file_gray = gray;
-  const dpp::CompressedImage decoded =
-      FromPointImage(ToPointImage(points, gray, steps), &file_gray);
-  // Points that are all gray decode to one channel (FromPointImage), as
-  // `dpp decompress` renders them; a colour image of gray content (a black
-  // and white emoji) is compared in colour. Rendered straight into three
-  // channels they came out blue (SSIM 0.31 for 0.96).
-  cv::Mat out = dpp::RenderPoints(decoded, file_gray ? 1 : channels, 1.0);
-  if (out.channels() != channels) cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
-  return out;
+  return RenderFileAs(ToPointImage(points, gray, steps), channels);
 }
 
 double AutoPositionStep(const cv::Mat& image, int max_points) {
@@ -259,6 +263,16 @@ cv::Mat RenderFile(const io::PointImage& file, double scale) {
   return io::AddResidual(dpp::RenderPoints(points, gray ? 1 : 3, scale), file.residual);
 }
 
+cv::Mat RenderFileAs(const io::PointImage& file, int channels) {
+  cv::Mat out = RenderFile(file, 1.0);
+  // Points that are all gray decode to one channel (FromPointImage), as
+  // `dpp decompress` renders them; a colour image of gray content (a black
+  // and white emoji) is compared in colour. Rendered straight into three
+  // channels they came out blue (SSIM 0.31 for 0.96).
+  if (out.channels() == 1 && channels == 3) cv::cvtColor(out, out, cv::COLOR_GRAY2BGR);
+  return out;
+}
+
 io::ResidualLayer FitResidual(const cv::Mat& image, const cv::Mat& base, int64_t room) {
   // The layer's length field.
   room -= 4;
@@ -297,10 +311,7 @@ StatusOr<PointShareChoice> ChoosePointShare(const cv::Mat& image, bool gray, int
   const io::SsimReference ssim_of(reference);
   PointShareChoice choice;
   choice.points_ssim = ssim_of.Score(DecodedAs(annealed, gray, steps, reference.channels()));
-  const int n = static_cast<int>(annealed.points.size()) - 4;
-  const int64_t size =
-      static_cast<int64_t>(io::EncodePointImage(ToPointImage(annealed, gray, steps)).size());
-  const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+  const double per_point = BytesPerPoint(annealed, gray, steps, fixed);
   std::vector<int> targets;
   for (const double share : kPointShares) {
     targets.push_back(PointsFor(0.985 * share * budget, fixed, per_point));
@@ -339,9 +350,7 @@ StatusOr<PointShareChoice> ChoosePointShareTiled(const cv::Mat& image, bool gray
                                                  const DppSteps& steps, const TileOptions& tiles,
                                                  ParallelExecutor& executor) {
   const int n = static_cast<int>(annealed.points.size()) - 4;
-  const int64_t size =
-      static_cast<int64_t>(io::EncodePointImage(ToPointImage(annealed, gray, steps)).size());
-  const double per_point = n > 0 ? std::max(0.5, double(size - fixed) / n) : kStartBytesPerPoint;
+  const double per_point = BytesPerPoint(annealed, gray, steps, fixed);
   // The first total is the set as it is (points only), then each share's,
   // with the bytes its layer may take (the length field off).
   std::vector<int> totals{std::max(0, n)};

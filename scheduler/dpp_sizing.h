@@ -138,6 +138,10 @@ io::PointImage CornersOnly(const cv::Mat& image);
 // triangulation, then the residual layer if the file has one.
 cv::Mat RenderFile(const io::PointImage& file, double scale);
 
+// RenderFile at scale 1 with `channels` channels: gray points of a colour
+// image come back as three equal channels.
+cv::Mat RenderFileAs(const io::PointImage& file, int channels);
+
 // The chroma planes' step code over luma's (io::ResidualStep): twice the
 // step. Chroma then costs about a third of the layer; 1.5 or 3 times the
 // step scored within 0.001 SSIM of it on three Kodak images (a Python

@@ -150,10 +150,11 @@ StatusOr<dpp::CompressedImage> CompressTiled(const cv::Mat& image,
 
   // Merge: the image's corners (from the tiles that hold them), the
   // corners of the tiles' cores on the image's border, then every tile's
-  // points that fall in its core. Each tile's model leaned on its own corners: where few points
-  // cover a flat region, dropping them let one triangle reach from an edge
-  // far into it (a 1448 x 1448 leaf at 1.2 KB of points: streaks of leaf
-  // green across the white background from the borders' midpoints).
+  // points that fall in its core. Each tile's model leaned on its own
+  // corners: where few points cover a flat region, dropping them let one
+  // triangle reach from an edge far into it (a 1448 x 1448 leaf at 1.2 KB
+  // of points: streaks of leaf green across the white background from the
+  // borders' midpoints).
   dpp::CompressedImage merged;
   merged.width = image.cols;
   merged.height = image.rows;
